@@ -1,0 +1,1 @@
+"""lipgym: humanoid walking on a stable-inversion LIP gait."""

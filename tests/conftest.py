@@ -1,0 +1,32 @@
+"""Shared test helpers and hypothesis strategies."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import settings
+from hypothesis import strategies as st
+
+from lipgym.lip import PiecewisePolynomial
+
+settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
+settings.load_profile("ci")
+
+
+@st.composite
+def piecewise_polynomials(draw, max_pieces: int = 6, max_degree: int = 5, tail_degree: int = 1):
+    """Random ZMP-like piecewise polynomials: jumps, degree <= 5, final constant or ramp."""
+    n = draw(st.integers(1, max_pieces))
+    t0 = draw(st.floats(-1.0, 1.0))
+    durations = draw(st.lists(st.floats(0.05, 1.0), min_size=n - 1, max_size=n - 1))
+    breaks = t0 + np.concatenate([[0.0], np.cumsum(durations)])
+    coeff = st.floats(-1.0, 1.0)
+    rows = []
+    for j in range(n):
+        deg = draw(st.integers(0, tail_degree if j == n - 1 else max_degree))
+        rows.append(draw(st.lists(coeff, min_size=deg + 1, max_size=deg + 1)))
+    return PiecewisePolynomial(breaks, rows)
+
+
+def five_point_derivative(f, t, h=1e-3):
+    """Fourth-order central difference of f at t (away from breaks)."""
+    return (-f(t + 2 * h) + 8 * f(t + h) - 8 * f(t - h) + f(t - 2 * h)) / (12 * h)
