@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 
 import numpy as np
@@ -27,7 +28,7 @@ def divergent_by_quadrature(zmp: PiecewisePolynomial, omega: float, t: float) ->
     """Eq. (15) by adaptive quadrature, piece by piece, tail to +inf."""
     edges = [t, *[b for b in zmp.breaks if b > t]]
     total = 0.0
-    for a, b in zip(edges[:-1], edges[1:], strict=True):
+    for a, b in itertools.pairwise(edges):
         f = lambda s: omega * math.exp(-omega * (s - t)) * zmp(s)  # noqa: E731
         total += quad(f, a, b, epsabs=1e-14, epsrel=1e-13, limit=200)[0]
     f = lambda s: omega * math.exp(-omega * (s - t)) * zmp(s)  # noqa: E731

@@ -100,9 +100,7 @@ def test_from_levels_matches_sum_of_transfers():
     assert np.all(np.diff(p.breaks) > 0)
     ref = PiecewisePolynomial.constant(0.0)
     for i, s in enumerate(starts):
-        ref = ref + PiecewisePolynomial.transfer(
-            s, s + 0.2, 0.0, levels[i + 1] - levels[i], t0=0.0
-        )
+        ref = ref + PiecewisePolynomial.transfer(s, s + 0.2, 0.0, levels[i + 1] - levels[i], t0=0.0)
     t = np.linspace(0, 3, 301)
     np.testing.assert_allclose(p(t), ref(t), atol=1e-12)
     jumps = PiecewisePolynomial.from_levels(levels, starts, 0.0)

@@ -23,19 +23,6 @@ from lipgym.robots import (
 )
 from lipgym.robots import assets as assets_mod
 
-_MISSING_REASON = f"Menagerie G1 not available (pip install {PACKAGE_NAME} or set {ENV_VAR})"
-
-
-def _available() -> bool:
-    try:
-        find_menagerie(required=G1.mjcf)
-    except FileNotFoundError:
-        return False
-    return True
-
-
-needs_model = pytest.mark.skipif(not _available(), reason=_MISSING_REASON)
-
 
 @pytest.fixture(scope="module")
 def robot() -> LoadedRobot:
@@ -94,7 +81,6 @@ def test_sole_frame_from_spheres():
 # --- model ---------------------------------------------------------------------------------------
 
 
-@needs_model
 def test_model_loads_and_ids_resolve(robot: LoadedRobot):
     m = robot.model
     assert m.opt.timestep == pytest.approx(0.002)
@@ -119,7 +105,6 @@ def test_model_loads_and_ids_resolve(robot: LoadedRobot):
     np.testing.assert_array_equal(robot.leg_actuator_ids, np.arange(12))
 
 
-@needs_model
 def test_gains_applied_as_spec_says(robot: LoadedRobot):
     m = robot.model
     kp = np.array(G1.leg_kp * 2)
@@ -145,7 +130,6 @@ def test_gains_applied_as_spec_says(robot: LoadedRobot):
     np.testing.assert_allclose(data.qfrc_passive[robot.leg_dof_adr], -kd * 0.1, rtol=1e-9)
 
 
-@needs_model
 def test_stored_crouch_matches_solve(robot: LoadedRobot):
     np.testing.assert_allclose(solve_crouch(robot), G1.crouch_leg_qpos, atol=1e-5)
     assert robot.crouch_pelvis_height == pytest.approx(G1.crouch_pelvis_height, abs=1e-3)
@@ -169,7 +153,6 @@ def _inside_convex(point: np.ndarray, pts: np.ndarray) -> bool:
     return all(cross(hull[i], hull[(i + 1) % len(hull)], point) > 0 for i in range(len(hull)))
 
 
-@needs_model
 def test_crouch_pose(robot: LoadedRobot, crouch: mujoco.MjData):
     d = crouch
     assert 0.68 < d.qpos[2] < 0.72
@@ -189,7 +172,6 @@ def test_crouch_pose(robot: LoadedRobot, crouch: mujoco.MjData):
     np.testing.assert_allclose(d.ctrl, robot.crouch_ctrl)
 
 
-@needs_model
 def test_crouch_noise_is_seeded_and_on_floor(robot: LoadedRobot):
     m = robot.model
     d1, d2 = mujoco.MjData(m), mujoco.MjData(m)
@@ -205,7 +187,6 @@ def test_crouch_noise_is_seeded_and_on_floor(robot: LoadedRobot):
     assert lowest == pytest.approx(0.0, abs=1e-9)
 
 
-@needs_model
 def test_standing_in_crouch_does_not_fall(robot: LoadedRobot, crouch: mujoco.MjData):
     m, d = robot.model, crouch
     h0 = d.qpos[2]
@@ -222,7 +203,6 @@ def test_standing_in_crouch_does_not_fall(robot: LoadedRobot, crouch: mujoco.MjD
         assert abs(roll) < 0.02 and abs(pitch) < 0.02
 
 
-@needs_model
 def test_floor_added_when_mjcf_has_none():
     bare = dataclasses.replace(G1, mjcf="unitree_g1/g1.xml")
     robot = load_model(bare)

@@ -32,7 +32,7 @@ GRAVITY = 9.81
 
 
 def omega_from_height(height: float, g: float = GRAVITY) -> float:
-    """Natural frequency ``ω = sqrt(g / h)`` (1/s) of a LIP of CoM height ``height`` (m), eq. (1)."""
+    """Natural frequency ``ω = sqrt(g / h)`` (1/s) of a LIP of CoM height ``height`` (m), eq. 1."""
     height = float(height)
     g = float(g)
     if not math.isfinite(height) or height <= 0.0:
@@ -53,7 +53,7 @@ def check_omega(omega: float) -> float:
 def divergent_component(
     position: ArrayLike, velocity: ArrayLike, omega: float
 ) -> NDArray[np.float64]:
-    """``x_u = x_c + ẋ_c / ω`` (eq. 11): the divergent component, i.e. the capture point (eq. 20)."""
+    """``x_u = x_c + ẋ_c / ω`` (eq. 11): the divergent component, the capture point (eq. 20)."""
     omega = check_omega(omega)
     return np.asarray(position, dtype=float) + np.asarray(velocity, dtype=float) / omega
 

@@ -156,12 +156,17 @@ class PreviewGains:
 
     def augmented(self) -> tuple[np.ndarray, np.ndarray]:
         """Return the augmented error-system matrices ``(Ã, B̃)``, shapes (4, 4) and (4, 1)."""
-        at = np.zeros((4, 4))
-        at[0, 0] = 1.0
-        at[0, 1:] = self.c @ self.a
-        at[1:, 1:] = self.a
-        bt = np.concatenate(([self.c @ self.b], self.b))[:, None]
-        return at, bt
+        return _augmented(self.a, self.b, self.c)
+
+
+def _augmented(a: np.ndarray, b: np.ndarray, c: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``Ã = [[1, CA], [0, A]]`` and ``B̃ = [CB; B]`` of the error system [e, Δxᵀ]ᵀ."""
+    at = np.zeros((4, 4))
+    at[0, 0] = 1.0
+    at[0, 1:] = c @ a
+    at[1:, 1:] = a
+    bt = np.concatenate(([c @ b], b))[:, None]
+    return at, bt
 
 
 def compute_gains(
@@ -199,11 +204,7 @@ def compute_gains(
     b = np.array([dt**3 / 6.0, dt * dt / 2.0, dt])
     c = np.array([1.0, 0.0, -height / g])
 
-    at = np.zeros((4, 4))
-    at[0, 0] = 1.0
-    at[0, 1:] = c @ a
-    at[1:, 1:] = a
-    bt = np.concatenate(([c @ b], b))[:, None]
+    at, bt = _augmented(a, b, c)
     qt = np.diag([q_e, 0.0, 0.0, 0.0])
 
     p = solve_discrete_are(at, bt, qt, np.array([[r]]))
