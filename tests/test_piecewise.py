@@ -149,3 +149,22 @@ def test_refine_keeps_values(p):
     t = p.t0 + np.linspace(0, 4, 41)
     np.testing.assert_allclose(r(t), p(t), atol=1e-10)
     assert r.n_pieces >= p.n_pieces
+
+
+def test_from_levels_with_one_duration_each():
+    p = PiecewisePolynomial.from_levels([0.0, 1.0, -1.0], [0.5, 2.0], [0.8, 0.2], kind="cubic")
+    assert p(0.9) == pytest.approx(0.5) and p(2.1) == pytest.approx(0.0)
+    assert p(1.3) == 1.0 and p(2.2) == -1.0
+    with pytest.raises(ValueError, match="transfer_duration"):
+        PiecewisePolynomial.from_levels([0.0, 1.0, 2.0], [0.5, 2.0], [0.8, 0.0])
+
+
+@given(piecewise_polynomials(), st.floats(0.0, 3.0))
+def test_restrict(p, dt):
+    t_start = p.t0 + dt
+    r = p.restrict(t_start)
+    assert r.t0 == t_start
+    t = t_start + np.linspace(0, 3, 31)
+    np.testing.assert_allclose(r(t), p(t), atol=1e-10)
+    with pytest.raises(ValueError, match="t must be >= t0"):
+        r(t_start - 0.1)

@@ -160,15 +160,16 @@ class PiecewisePolynomial:
         cls,
         levels: ArrayLike,
         transfer_starts: ArrayLike,
-        transfer_duration: float,
+        transfer_duration: ArrayLike,
         t0: float = 0.0,
         kind: str = "quintic",
     ) -> PiecewisePolynomial:
         """Constant levels joined by smooth transfers: a ZMP reference for a footstep sequence.
 
         ``levels[0]`` holds from ``t0``; transfer ``i`` moves from ``levels[i]`` to
-        ``levels[i+1]`` on ``[transfer_starts[i], transfer_starts[i] + transfer_duration]``;
-        the last level holds forever. ``transfer_duration = 0`` gives jumps.
+        ``levels[i+1]`` on ``[transfer_starts[i], transfer_starts[i] + transfer_duration[i]]``
+        (one duration for all, or one each); the last level holds forever. A scalar
+        ``transfer_duration = 0`` gives jumps.
         """
         lv = np.asarray(levels, dtype=float)
         ts = np.asarray(transfer_starts, dtype=float)
@@ -179,27 +180,31 @@ class PiecewisePolynomial:
             )
         _finite("levels", lv)
         _finite("transfer_starts", ts)
-        if transfer_duration < 0 or not np.isfinite(transfer_duration):
-            raise ValueError(f"transfer_duration must be finite and >= 0, got {transfer_duration}")
-        ends = ts + transfer_duration
+        durations = np.asarray(transfer_duration, dtype=float)
+        jumps = durations.ndim == 0 and float(durations) == 0.0
+        durations = np.broadcast_to(durations, ts.shape)
+        if not np.all(np.isfinite(durations)) or (
+            not jumps and durations.size and not np.all(durations > 0)
+        ):
+            raise ValueError("transfer_duration must be finite and > 0 (or a scalar 0 for jumps)")
+        ends = ts + durations
         if ts.size and (ts[0] < t0 or np.any(ts[1:] < ends[:-1])):
             raise ValueError("transfer_starts must be >= t0 and transfers must not overlap")
-        if transfer_duration == 0:
+        if jumps:
             breaks = np.concatenate([[t0], ts])
             rows = lv[:, None]
             if ts.size and ts[0] == t0:
                 breaks, rows = breaks[1:], rows[1:]
             return cls(breaks, rows)
-        shape = np.asarray(_transfer_shape(kind, transfer_duration))
         n = ts.size
-        k = shape.size
+        shape = _transfer_shapes(kind, durations)
         breaks = np.empty(2 * n + 1)
-        rows = np.zeros((2 * n + 1, k))
+        rows = np.zeros((2 * n + 1, max(shape.shape[1], 1)))
         breaks[0] = t0
         rows[0, 0] = lv[0]
         breaks[1::2] = ts
         breaks[2::2] = ends
-        rows[1::2] = (lv[1:] - lv[:-1])[:, None] * shape[None, :]
+        rows[1::2] = (lv[1:] - lv[:-1])[:, None] * shape
         rows[1::2, 0] = lv[:-1]
         rows[2::2, 0] = lv[1:]
         # Drop zero-length holds: between abutting transfers, and before a transfer at t0.
@@ -208,6 +213,17 @@ class PiecewisePolynomial:
         if n and ts[0] == t0:
             keep[0] = False
         return cls(breaks[keep], rows[keep])
+
+    def restrict(self, t_start: float) -> PiecewisePolynomial:
+        """The same function on ``[t_start, +inf)`` only (a plan that starts later)."""
+        t_start = float(t_start)
+        j = self.piece_index(t_start)
+        shift = t_start - self._breaks_list[j]
+        head = taylor_shift(self._coeffs[j : j + 1], np.array([shift]))
+        return PiecewisePolynomial(
+            np.concatenate([[t_start], self._breaks[j + 1 :]]),
+            np.concatenate([head, self._coeffs[j + 1 :]]),
+        )
 
     # ------------------------------------------------------------------ accessors
     @property
@@ -381,6 +397,23 @@ def _as_rows(coeffs: ArrayLike | Sequence[Sequence[float]]) -> list[list[float]]
         if r.ndim != 1:
             raise ValueError(f"coeffs row {j} must be 1-D, got shape {r.shape}")
     return [r.tolist() for r in rows]
+
+
+def _transfer_shapes(kind: str, durations: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rows of :func:`_transfer_shape` for many durations, shape (n, K)."""
+    T = np.asarray(durations, dtype=float)[:, None]
+    if kind == "cubic":
+        k = np.arange(4)
+        base = np.array([0.0, 0.0, 3.0, -2.0])
+    elif kind == "quintic":
+        k = np.arange(6)
+        base = np.array([0.0, 0.0, 0.0, 10.0, -15.0, 6.0])
+    elif kind == "linear":
+        k = np.arange(2)
+        base = np.array([0.0, 1.0])
+    else:
+        raise ValueError(f"kind must be 'linear', 'cubic' or 'quintic', got {kind!r}")
+    return base[None, :] / T ** k[None, :]
 
 
 def _transfer_shape(kind: str, duration: float) -> list[float]:

@@ -1,0 +1,436 @@
+"""The walking plan: footsteps → ZMP reference → bounded CoM plan (x and y), swing feet, phases.
+
+:class:`GaitPlanner` owns the footstep sequence and its timing and rebuilds a :class:`WalkingPlan`
+snapshot whenever the future changes (a new command, a step adjustment, the rolling horizon).
+
+Timeline (placements ``p_0, p_1`` are the standing feet, ``p_0`` on the side that swings first):
+
+- start: double support on ``[t0, t0 + start_duration]``, the ZMP moves from between the feet onto
+  the first stance foot ``p_1``;
+- step ``k ≥ 2``: single support ``[t_lift_k, t_land_k]`` on ``p_{k−1}`` while ``p_{k−2}`` swings
+  to ``p_k``, then double support ``[t_land_k, t_land_k + double_support]`` with the ZMP
+  transferring from ``p_{k−1}`` to ``p_k``;
+- stop: the last footstep lands beside the other one and the ZMP moves between the feet.
+
+The plan holds ``N = horizon_steps`` footsteps ahead and ends with a stop, so it is always a
+complete, bounded walk; beyond a few steps the future only enters x_u* through ``e^{−ω τ}``.
+
+Every (re)plan starts at a time ``t`` from a CoM state ``(x, ẋ)`` per axis and is C¹ there: the
+position by ``com0 = x`` (eq. 18) and the velocity by the boundedness constraint (eq. 16/23),
+solved for the amplitude ``δ`` of one ZMP basis function ``B`` — an offset of the current
+support's ZMP that fades out over the next transfer (Sec. V):
+
+    x + ẋ/ω = x_u*(t; z_nominal) + δ · x_u*(t; B).
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lipgym.gait.config import Command, GaitConfig
+from lipgym.gait.footsteps import LEFT, Footstep, next_footstep, place, stance_path_pose
+from lipgym.gait.swing import SwingTrajectory
+from lipgym.lip import BoundedCoM, PiecewisePolynomial
+
+__all__ = ["GaitPlanner", "GaitReference", "WalkingPlan"]
+
+_HISTORY = 4  # placements kept behind the current stance foot
+
+
+@dataclass
+class GaitReference:
+    """Everything the controller needs from the plan at one instant (world frame, SI units).
+
+    Attributes:
+        t: time (s).
+        com_pos, com_vel, com_acc: horizontal CoM reference (2,) (m, m/s, m/s²).
+        dcm: divergent component ``x_u*`` (2,) (m).
+        zmp: ZMP reference (2,) (m).
+        feet: (2, 4) sole-centre pose per foot (left, right): x, y, z (m), yaw (rad).
+        feet_rate: (2, 4) their time derivatives.
+        contact: (2,) planned contact per foot.
+        phase: ``"start"``, ``"single"``, ``"double"`` or ``"stand"``.
+        phase_progress: fraction of the current phase elapsed, in [0, 1].
+        swing_side: 0 (left), 1 (right) or -1 (none).
+        pelvis_yaw, pelvis_yaw_rate: heading reference (rad, rad/s).
+        next_footsteps: (2, 3) the next two landings (x, y, yaw); repeats the last when stopping.
+    """
+
+    t: float
+    com_pos: NDArray[np.float64]
+    com_vel: NDArray[np.float64]
+    com_acc: NDArray[np.float64]
+    dcm: NDArray[np.float64]
+    zmp: NDArray[np.float64]
+    feet: NDArray[np.float64]
+    feet_rate: NDArray[np.float64]
+    contact: NDArray[np.bool_]
+    phase: str
+    phase_progress: float
+    swing_side: int
+    pelvis_yaw: float
+    pelvis_yaw_rate: float
+    next_footsteps: NDArray[np.float64]
+
+
+@dataclass(frozen=True, eq=False)
+class WalkingPlan:
+    """An immutable plan from ``t_start`` on; query it with :meth:`reference`.
+
+    Attributes:
+        t_start: start of this plan (s).
+        zmp: (x, y) ZMP references (m), from ``t_start``.
+        com: (x, y) bounded CoM plans.
+        placements: footsteps in order (see the module docstring).
+        t_lift, t_land: per placement (``-inf`` for the standing feet).
+        swings: per placement (``None`` for the standing feet).
+        transfer_end: end of the final transfer (s): standing after it.
+        start_end, start_duration: end and duration of the start from standing (s).
+        double_support: double-support duration (s).
+        correction: δ per axis (m) of the boundedness correction at ``t_start``.
+        first_index: global index of ``placements[0]``.
+    """
+
+    t_start: float
+    zmp: tuple[PiecewisePolynomial, PiecewisePolynomial]
+    com: tuple[BoundedCoM, BoundedCoM]
+    placements: tuple[Footstep, ...]
+    t_lift: tuple[float, ...]
+    t_land: tuple[float, ...]
+    swings: tuple[SwingTrajectory | None, ...]
+    transfer_end: float
+    start_end: float
+    start_duration: float
+    double_support: float
+    correction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
+    first_index: int = 0
+
+    def _step_at(self, t: float) -> int:
+        """Index of the last placement lifted at or before ``t`` (the current step), ≥ 1."""
+        return bisect.bisect_right(self.t_lift, t) - 1
+
+    def reference(self, t: float) -> GaitReference:
+        """The gait reference at time ``t ≥ t_start`` (s)."""
+        cx, cy = self.com
+        px, vx, ax = cx.state(t)
+        py, vy, ay = cy.state(t)
+        om = cx.omega
+        feet = np.zeros((2, 4))
+        rate = np.zeros((2, 4))
+        contact = np.ones(2, dtype=bool)
+        k = self._step_at(t)
+        swing_side = -1
+        phase, progress = "double", 0.0
+        # latest placement of each side at or before the current step
+        for side in (0, 1):
+            j = k if self.placements[k].side == side else k - 1
+            sw = self.swings[j]
+            if sw is not None and t < self.t_land[j]:
+                pose, vel = sw.evaluate(t)
+                feet[side], rate[side] = pose, vel
+                contact[side] = False
+                swing_side = side
+                phase = "single"
+                progress = (t - self.t_lift[j]) / (self.t_land[j] - self.t_lift[j])
+            else:
+                f = self.placements[j]
+                feet[side] = (f.x, f.y, 0.0, f.yaw)
+        if phase != "single":
+            if t < self.start_end:
+                phase = "start"
+                progress = 1.0 - (self.start_end - t) / self.start_duration
+            elif t >= self.transfer_end:
+                phase, progress = "stand", 1.0
+            else:
+                t_land = self.t_land[k]
+                last = k == len(self.placements) - 1
+                end = self.transfer_end if last else t_land + self.double_support
+                progress = (t - t_land) / (end - t_land)
+        yaw = math.atan2(
+            math.sin(feet[0, 3]) + math.sin(feet[1, 3]), math.cos(feet[0, 3]) + math.cos(feet[1, 3])
+        )
+        ahead = [i for i in range(k, len(self.placements)) if self.t_land[i] > t][:2]
+        if not ahead:
+            ahead = [len(self.placements) - 1]
+        nxt = np.array([self.placements[i].pose for i in (ahead + ahead)[:2]])
+        return GaitReference(
+            t=t,
+            com_pos=np.array([px, py]),
+            com_vel=np.array([vx, vy]),
+            com_acc=np.array([ax, ay]),
+            dcm=np.array([px + vx / om, py + vy / om]),
+            zmp=np.array([self.zmp[0](t), self.zmp[1](t)]),
+            feet=feet,
+            feet_rate=rate,
+            contact=contact,
+            phase=phase,
+            phase_progress=min(max(progress, 0.0), 1.0),
+            swing_side=swing_side,
+            pelvis_yaw=yaw,
+            pelvis_yaw_rate=0.5 * (rate[0, 3] + rate[1, 3]),
+            next_footsteps=nxt,
+        )
+
+
+
+class GaitPlanner:
+    """Plans footsteps from a command and keeps a bounded :class:`WalkingPlan` up to date.
+
+    Args:
+        config: gait parameters.
+        left, right: standing feet as (x, y, yaw) of the sole centres (m, rad).
+        com_pos, com_vel: current horizontal CoM state (2,) (m, m/s).
+        t0: start time (s).
+        command: initial velocity command.
+        first_swing: side that steps first (``LEFT``/``RIGHT``); default: the side the lateral
+            command points to, else left.
+    """
+
+    def __init__(
+        self,
+        config: GaitConfig,
+        left: NDArray[np.float64],
+        right: NDArray[np.float64],
+        com_pos: NDArray[np.float64],
+        com_vel: NDArray[np.float64] | None = None,
+        t0: float = 0.0,
+        command: Command | None = None,
+        first_swing: int | None = None,
+    ) -> None:
+        self.config = config
+        self.command = command or Command()
+        self.stopping = False
+        if first_swing is None:
+            first_swing = LEFT if self.command.vy >= 0 else 1 - LEFT
+        path = stance_path_pose(left, right)
+        feet = {0: np.asarray(left, dtype=float), 1: np.asarray(right, dtype=float)}
+        first = [
+            Footstep(s, feet[s][0], feet[s][1], feet[s][2], path)
+            for s in (first_swing, 1 - first_swing)
+        ]
+        self.t0 = float(t0)
+        self._start_end = self.t0 + config.start_duration
+        self._placements: list[Footstep] = first
+        self._t_lift: list[float] = [-math.inf, -math.inf]
+        self._t_land: list[float] = [-math.inf, -math.inf]
+        self._swings: list[SwingTrajectory | None] = [None, None]
+        self._first_index = 0
+        self._z_init = np.asarray(com_pos, dtype=float)[:2].copy()
+        self._extend(self.t0)
+        vel = np.zeros(2) if com_vel is None else np.asarray(com_vel, dtype=float)
+        self.plan = self._build(self.t0, np.asarray(com_pos, dtype=float)[:2], vel)
+
+    # ------------------------------------------------------------------ timeline
+    def _lift_time(self, k: int) -> float:
+        """Lift-off time of placement ``k`` (≥ 2) from the landing of ``k − 1``."""
+        if k == 2 or self._t_land[k - 1] == -math.inf:
+            return self._start_end
+        return self._t_land[k - 1] + self.config.double_support
+
+    def _append(self, step: Footstep) -> None:
+        k = len(self._placements)
+        t_lift = self._lift_time(k)
+        t_land = t_lift + self.config.single_support
+        start = self._placements[k - 2]
+        c = self.config
+        self._placements.append(step)
+        self._t_lift.append(t_lift)
+        self._t_land.append(t_land)
+        self._swings.append(
+            SwingTrajectory.between(
+                start.pose, step.pose, t_lift, t_land, c.swing_height, c.touchdown_depth
+            )
+        )
+
+    def _truncate(self, k: int) -> None:
+        del self._placements[k:], self._t_lift[k:], self._t_land[k:], self._swings[k:]
+
+    def _current_step(self, t: float) -> int:
+        return bisect.bisect_right(self._t_lift, t) - 1
+
+    def _extend(self, t: float) -> None:
+        """Regenerate the footsteps not lifted yet at ``t`` from the command (plus a stop)."""
+        k = max(self._current_step(t), 1)
+        self._truncate(k + 1)
+        if not self.stopping:
+            for _ in range(self.config.horizon_steps):
+                self._append(next_footstep(self._placements[-1], self.command, self.config))
+        last = self._placements[-1]
+        if len(self._placements) < 3 or not self._is_stop(last):
+            self._append(place(self._placements[-1].path, 1 - last.side, self.config))
+
+    def _is_stop(self, step: Footstep) -> bool:
+        prev = self._placements[-2]
+        return len(self._placements) > 2 and step.path == prev.path
+
+    def _trim(self, t: float) -> None:
+        k = self._current_step(t)
+        drop = max(0, k - _HISTORY)
+        if drop:
+            # keep an even count so placements[0] stays the same side as before the drop
+            drop -= drop % 2
+            del self._placements[:drop], self._t_lift[:drop], self._t_land[:drop]
+            del self._swings[:drop]
+            self._first_index += drop
+
+    # ------------------------------------------------------------------ ZMP and CoM
+    def _zmp_point(self, step: Footstep) -> NDArray[np.float64]:
+        off = self.config.zmp_offset_x
+        return np.array([step.x + off * math.cos(step.yaw), step.y + off * math.sin(step.yaw)])
+
+    def _zmp_nominal(self) -> tuple[NDArray, NDArray, NDArray, float]:
+        """ZMP levels (n, 2), transfer starts (n−1,), durations (n−1,) and the start time."""
+        c = self.config
+        pl, t_land = self._placements, self._t_land
+        if self._first_index == 0:  # still holds the start from standing
+            levels = [self._z_init]
+            starts, durations, t_begin = [self.t0], [c.start_duration], self.t0
+        else:  # p_0 landed before p_1: the transfer after p_1's landing
+            levels = [self._zmp_point(pl[0])]
+            starts, durations, t_begin = [t_land[1]], [c.double_support], t_land[1]
+        n = len(pl)
+        for k in range(1, n - 1):
+            levels.append(self._zmp_point(pl[k]))
+            if k >= 2:
+                starts.append(t_land[k])
+                durations.append(c.double_support)
+        levels.append(0.5 * (pl[-1].xy + pl[-2].xy))
+        starts.append(t_land[-1])
+        durations.append(c.stop_duration)
+        return np.array(levels), np.array(starts), np.array(durations), t_begin
+
+    def _build(self, t: float, pos: NDArray[np.float64], vel: NDArray[np.float64]) -> WalkingPlan:
+        c = self.config
+        om = c.omega
+        levels, starts, durations, t_begin = self._zmp_nominal()
+        # Boundedness-correction basis: a ZMP offset from t that fades out over the transfer in
+        # progress (if at least half of it is left) or else over the next one; held for good
+        # once no transfer is left.
+        ends = starts + durations
+        i = int(np.searchsorted(ends, t, side="right"))
+        if i < starts.size and starts[i] < t and ends[i] - t < 0.5 * durations[i]:
+            i += 1
+        if i < starts.size:
+            a, b = starts[i], ends[i]
+            basis = PiecewisePolynomial.from_levels(
+                [1.0, 0.0], [a], [b - a], t0=min(a, t), kind=c.transfer
+            )
+            if a < t:
+                basis = basis.restrict(t)
+        else:
+            basis = PiecewisePolynomial.constant(1.0, t0=t)
+        zmps, coms = [], []
+        corr = np.zeros(2)
+        for axis in (0, 1):
+            nominal = PiecewisePolynomial.from_levels(
+                levels[:, axis], starts, durations, t0=min(t_begin, t), kind=c.transfer
+            ).restrict(t)
+            xi = pos[axis] + vel[axis] / om
+            base = BoundedCoM(nominal, om, xs0=0.0).xu0
+            unit = BoundedCoM(basis, om, xs0=0.0).xu0
+            corr[axis] = (xi - base) / unit
+            zmp = nominal + corr[axis] * basis
+            zmps.append(zmp)
+            coms.append(BoundedCoM(zmp, om, com0=float(pos[axis])))
+        plan = WalkingPlan(
+            t_start=t,
+            zmp=(zmps[0], zmps[1]),
+            com=(coms[0], coms[1]),
+            placements=tuple(self._placements),
+            t_lift=tuple(self._t_lift),
+            t_land=tuple(self._t_land),
+            swings=tuple(self._swings),
+            transfer_end=float(ends[-1]),
+            start_end=self._start_end,
+            start_duration=c.start_duration,
+            double_support=c.double_support,
+            correction=corr,
+            first_index=self._first_index,
+        )
+        return plan
+
+    # ------------------------------------------------------------------ public API
+    def reference(self, t: float) -> GaitReference:
+        """The current plan's reference at ``t`` (s)."""
+        return self.plan.reference(t)
+
+    def _state_of_plan(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        sx = self.plan.com[0].state(t)
+        sy = self.plan.com[1].state(t)
+        return np.array([sx[0], sy[0]]), np.array([sx[1], sy[1]])
+
+    def replan(
+        self,
+        t: float,
+        com_pos: NDArray[np.float64] | None = None,
+        com_vel: NDArray[np.float64] | None = None,
+    ) -> WalkingPlan:
+        """Rebuild the plan at ``t`` from a CoM state (default: the current reference's)."""
+        ref_pos, ref_vel = self._state_of_plan(t)
+        pos = ref_pos if com_pos is None else np.asarray(com_pos, dtype=float)[:2]
+        vel = ref_vel if com_vel is None else np.asarray(com_vel, dtype=float)[:2]
+        self._trim(t)
+        self.plan = self._build(t, pos, vel)
+        return self.plan
+
+    def set_command(self, command: Command, t: float) -> WalkingPlan:
+        """New command from ``t`` on: footsteps not lifted yet are re-planned; C¹ reference."""
+        self.command = command
+        self.stopping = False
+        self._extend(t)
+        return self.replan(t)
+
+    def stop(self, t: float) -> WalkingPlan:
+        """Stop: the next footstep not lifted yet lands beside the other foot."""
+        self.stopping = True
+        self._extend(t)
+        return self.replan(t)
+
+    def update(self, t: float) -> bool:
+        """Keep the horizon rolling; call every tick. Returns True when the plan was rebuilt.
+
+        The horizon is extended (and the plan rebuilt, C¹ at ``t``) whenever fewer than
+        ``horizon_steps`` footsteps are left ahead of the current one.
+        """
+        if self.stopping:
+            return False
+        k = self._current_step(t)
+        n_ahead = len(self._placements) - 1 - k
+        if n_ahead >= self.config.horizon_steps:
+            return False
+        self._extend(t)
+        self.replan(t)
+        return True
+
+    def shift_footstep(self, index: int, dx: float, dy: float, t: float) -> None:
+        """Move placement ``index`` (position in the current list) by (dx, dy) (m) at time ``t``.
+
+        If that foot is in the air its swing is re-targeted from its state at ``t``; later
+        footsteps move with it (they are placed relative to it). Call :meth:`replan` after.
+        """
+        if not 2 <= index < len(self._placements):
+            raise ValueError(f"index must be in [2, {len(self._placements)}), got {index}")
+        if t >= self._t_land[index]:
+            raise ValueError("cannot move a footstep that has already landed")
+        for j in range(index, len(self._placements)):
+            self._placements[j] = self._placements[j].shifted(dx, dy)
+            sw = self._swings[j]
+            if sw is None:
+                continue
+            if self._t_lift[j] <= t:
+                self._swings[j] = sw.retarget(t, self._placements[j].pose)
+            else:
+                start = self._placements[j - 2]
+                self._swings[j] = SwingTrajectory.between(
+                    start.pose,
+                    self._placements[j].pose,
+                    self._t_lift[j],
+                    self._t_land[j],
+                    sw.height,
+                    sw.depth,
+                )

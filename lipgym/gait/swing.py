@@ -1,0 +1,114 @@
+"""Swing-foot trajectories: smooth lift-off and touch-down, zero velocity at contact.
+
+Horizontal position and yaw follow a quintic between boundary states (position, velocity,
+acceleration) at lift-off and touch-down, so a swing can be re-targeted mid-air from its current
+state without a jump. Height follows ``z(u) = 64 H u³ (1 − u)³ − d u³(10 − 15u + 6u²)``,
+``u = (t − t_lift)/T``: apex ``H`` at mid-swing, zero velocity and acceleration at both ends, and
+an optional touch-down depth ``d`` below the ground.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+__all__ = ["SwingTrajectory", "quintic_coeffs"]
+
+
+def quintic_coeffs(
+    p0: ArrayLike, v0: ArrayLike, a0: ArrayLike, p1: ArrayLike, duration: float
+) -> NDArray[np.float64]:
+    """Coefficients (6, d) in local time of the quintic from (p0, v0, a0) to (p1, 0, 0)."""
+    T = float(duration)
+    p0, v0, a0, p1 = (np.asarray(x, dtype=float) for x in (p0, v0, a0, p1))
+    d = p1 - p0 - v0 * T - 0.5 * a0 * T**2
+    dv = -v0 - a0 * T
+    da = -a0
+    c3 = (10 * d - 4 * dv * T + 0.5 * da * T**2) / T**3
+    c4 = (-15 * d + 7 * dv * T - da * T**2) / T**4
+    c5 = (6 * d - 3 * dv * T + 0.5 * da * T**2) / T**5
+    return np.stack([p0, v0, 0.5 * a0, c3, c4, c5])
+
+
+def _poly(c: NDArray[np.float64], tau: float) -> tuple[NDArray[np.float64], ...]:
+    p = c[5]
+    v = 5 * c[5]
+    a = 20 * c[5]
+    for k in (4, 3, 2, 1, 0):
+        p = p * tau + c[k]
+    for k in (4, 3, 2, 1):
+        v = v * tau + k * c[k]
+    for k in (4, 3, 2):
+        a = a * tau + k * (k - 1) * c[k]
+    return p, v, a
+
+
+@dataclass(frozen=True, eq=False)
+class SwingTrajectory:
+    """One swing of one foot, sole centre in world (m) and yaw (rad), on ``[t_lift, t_land]``.
+
+    Attributes:
+        t_lift: lift-off time (s); ``t_start`` for a re-targeted swing.
+        t_land: touch-down time (s).
+        xy_yaw: (6, 3) quintic coefficients of (x, y, yaw) in local time ``t − t_lift``.
+        height: apex height (m) above ground.
+        depth: touch-down depth below the ground (m).
+        t_z0: start of the vertical profile (s), the original lift-off time.
+    """
+
+    t_lift: float
+    t_land: float
+    xy_yaw: NDArray[np.float64]
+    height: float
+    depth: float
+    t_z0: float
+
+    @classmethod
+    def between(
+        cls,
+        start: ArrayLike,
+        target: ArrayLike,
+        t_lift: float,
+        t_land: float,
+        height: float,
+        depth: float = 0.0,
+    ) -> SwingTrajectory:
+        """From rest at ``start`` = (x, y, yaw) to rest at ``target``."""
+        z = np.zeros(3)
+        c = quintic_coeffs(start, z, z, target, t_land - t_lift)
+        return cls(float(t_lift), float(t_land), c, float(height), float(depth), float(t_lift))
+
+    def retarget(self, t: float, target: ArrayLike) -> SwingTrajectory:
+        """Same swing from its state at ``t`` to a new ``target`` (C² in x, y, yaw)."""
+        if not self.t_lift <= t < self.t_land:
+            raise ValueError(f"t must be in [{self.t_lift}, {self.t_land}), got {t}")
+        p, v, a = _poly(self.xy_yaw, t - self.t_lift)
+        c = quintic_coeffs(p, v, a, target, self.t_land - t)
+        return SwingTrajectory(float(t), self.t_land, c, self.height, self.depth, self.t_z0)
+
+    @property
+    def target(self) -> NDArray[np.float64]:
+        """Landing (x, y, yaw)."""
+        return _poly(self.xy_yaw, self.t_land - self.t_lift)[0]
+
+    def evaluate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """``(pose, rate)``: (x, y, z, yaw) and their time derivatives at ``t`` (clamped)."""
+        tc = min(max(float(t), self.t_lift), self.t_land)
+        p, v, _ = _poly(self.xy_yaw, tc - self.t_lift)
+        if not self.t_lift <= t <= self.t_land:
+            v = np.zeros(3)
+        T = self.t_land - self.t_z0
+        u = (tc - self.t_z0) / T
+        s = u * (1.0 - u)
+        z = 64.0 * self.height * s**3 - self.depth * u**3 * (10 - 15 * u + 6 * u**2)
+        dz = (
+            64.0 * self.height * 3 * s**2 * (1 - 2 * u) - self.depth * 30 * u**2 * (1 - u) ** 2
+        ) / T
+        if not self.t_lift <= t <= self.t_land:
+            dz = 0.0
+        return (
+            np.array([p[0], p[1], z, p[2]]),
+            np.array([v[0], v[1], dz, v[2]]),
+        )

@@ -1,0 +1,158 @@
+"""Gait layer: footsteps, ZMP reference, swing feet, start/stop, C¹ replanning."""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+import pytest
+
+from lipgym.gait import LEFT, RIGHT, Command, GaitConfig, GaitPlanner, SwingTrajectory
+from lipgym.gait.footsteps import Footstep, PathPose, next_footstep
+
+CFG = GaitConfig()
+LEFT_FOOT = np.array([0.035, 0.1, 0.0])
+RIGHT_FOOT = np.array([0.035, -0.1, 0.0])
+
+
+def planner(command: Command | None = None, **kw):
+    command = Command(0.25) if command is None else command
+    return GaitPlanner(CFG, LEFT_FOOT, RIGHT_FOOT, np.array([0.035, 0.0]), command=command, **kw)
+
+
+def walk(gp, t_end, dt=0.01, on_tick=None, t_start=0.0):
+    """Advance the planner like a controller would; yield references."""
+    t = t_start
+    while t <= t_end:
+        if on_tick:
+            on_tick(gp, t)
+        old = gp.plan
+        if gp.update(t):
+            for axis in (0, 1):  # C¹ at every rolling-horizon rebuild
+                a, b = old.com[axis].state(t), gp.plan.com[axis].state(t)
+                assert abs(a[0] - b[0]) < 1e-12 and abs(a[1] - b[1]) < 1e-9
+        yield gp.reference(t)
+        t = round(t + dt, 10)
+
+
+def test_forward_footsteps():
+    prev = Footstep(RIGHT, 0.0, -0.1, 0.0, PathPose(0.0, 0.0, 0.0))
+    step = next_footstep(prev, Command(0.25), CFG)
+    assert step.side == LEFT
+    assert step.x == pytest.approx(0.25 * CFG.step_duration)
+    assert step.y == pytest.approx(CFG.step_width / 2)
+    fast = next_footstep(prev, Command(5.0), CFG)
+    assert fast.x == pytest.approx(CFG.max_step_forward)
+    back = next_footstep(prev, Command(-5.0), CFG)
+    assert back.x == pytest.approx(-CFG.max_step_backward)
+
+
+def test_lateral_and_turning_keep_feet_apart():
+    gp = planner(Command(0.0, 0.1, 0.0))
+    gp_turn = planner(Command(0.1, 0.0, 0.4))
+    for g in (gp, gp_turn):
+        steps = g.plan.placements
+        for a, b in itertools.pairwise(steps[1:]):
+            c, s = math.cos(a.yaw), math.sin(a.yaw)
+            lateral = -s * (b.x - a.x) + c * (b.y - a.y)
+            sign = 1 if b.side == LEFT else -1
+            assert sign * lateral >= CFG.min_foot_separation - 1e-12
+    yaws = [p.yaw for p in gp_turn.plan.placements[2:-1]]
+    assert np.allclose(np.diff(yaws), 0.4 * CFG.step_duration)
+    ys = [p.y for p in gp.plan.placements]
+    assert ys[-1] > ys[0]  # moved left
+
+
+def test_zmp_under_stance_sole_in_single_support():
+    gp = planner()
+    seen_single = 0
+    for ref in walk(gp, 6.0):
+        if ref.phase == "single":
+            seen_single += 1
+            stance = 1 - ref.swing_side
+            np.testing.assert_allclose(ref.zmp, ref.feet[stance, :2], atol=1e-12)
+            assert ref.contact[stance] and not ref.contact[ref.swing_side]
+        elif ref.phase == "double":
+            # between the two soles: on the segment joining them
+            a, b = ref.feet[0, :2], ref.feet[1, :2]
+            d = b - a
+            s = np.dot(ref.zmp - a, d) / np.dot(d, d)
+            assert -1e-9 <= s <= 1 + 1e-9
+            e = ref.zmp - a
+            assert abs(d[0] * e[1] - d[1] * e[0]) / np.linalg.norm(d) < 1e-9
+    assert seen_single > 100
+
+
+def test_start_from_standing_and_stop_to_standing():
+    gp = planner()
+    ref0 = gp.reference(0.0)
+    np.testing.assert_allclose(ref0.com_pos, [0.035, 0.0], atol=1e-15)
+    np.testing.assert_allclose(ref0.com_vel, 0.0, atol=1e-12)
+    assert ref0.phase == "start"
+    refs = list(walk(gp, 14.0, on_tick=lambda g, t: t >= 8.0 and not g.stopping and g.stop(t)))
+    last = refs[-1]
+    assert last.phase == "stand"
+    mid = 0.5 * (last.feet[0, :2] + last.feet[1, :2])
+    np.testing.assert_allclose(last.com_pos, mid, atol=1e-4)
+    np.testing.assert_allclose(last.com_vel, 0.0, atol=1e-3)
+    np.testing.assert_allclose(last.feet[0, 3], last.feet[1, 3])
+    assert mid[0] > 1.5  # it did walk
+
+
+def test_swing_is_smooth_with_zero_velocity_at_contact():
+    sw = SwingTrajectory.between([0, 0.1, 0], [0.4, 0.12, 0.2], 1.0, 1.6, height=0.05)
+    for t in (1.0, 1.6):
+        pose, rate = sw.evaluate(t)
+        assert pose[2] == pytest.approx(0.0, abs=1e-15)
+        np.testing.assert_allclose(rate, 0.0, atol=1e-12)
+    assert sw.evaluate(1.3)[0][2] == pytest.approx(0.05)
+    np.testing.assert_allclose(sw.evaluate(1.6)[0][[0, 1, 3]], [0.4, 0.12, 0.2], atol=1e-12)
+    moved = sw.retarget(1.25, [0.5, 0.1, 0.1])
+    for t in (1.25, 1.2500001):
+        np.testing.assert_allclose(moved.evaluate(t)[0], sw.evaluate(t)[0], atol=1e-6)
+    np.testing.assert_allclose(moved.evaluate(1.25)[1], sw.evaluate(1.25)[1], atol=1e-9)
+    np.testing.assert_allclose(moved.evaluate(1.6)[0][[0, 1, 3]], [0.5, 0.1, 0.1], atol=1e-12)
+
+
+@pytest.mark.parametrize("t_change", [1.1, 1.45, 2.37, 3.0])
+def test_new_command_replans_c1(t_change):
+    gp = planner()
+    list(walk(gp, t_change - 0.01))
+    before = [gp.plan.com[a].state(t_change) for a in (0, 1)]
+    gp.set_command(Command(0.1, 0.05, 0.2), t_change)
+    after = [gp.plan.com[a].state(t_change) for a in (0, 1)]
+    for b, a in zip(before, after, strict=True):
+        assert a[0] == pytest.approx(b[0], abs=1e-12)
+        assert a[1] == pytest.approx(b[1], abs=1e-9)
+    assert np.max(np.abs(gp.plan.correction)) < 0.05  # a small ZMP offset restores C¹
+    refs = list(walk(gp, 8.0, t_start=t_change))
+    assert abs(refs[-1].pelvis_yaw) > 0.5  # the new command (turning) is followed
+
+
+def test_step_shift_moves_next_footstep_and_replans_from_state():
+    gp = planner()
+    t = 1.0  # in the first single support (left swings)
+    list(walk(gp, t))
+    k = 2
+    before = gp.plan.placements[k].xy
+    gp.shift_footstep(k, 0.05, 0.03, t)
+    pos, vel = np.array([0.05, -0.07]), np.array([0.1, 0.05])
+    plan = gp.replan(t, pos, vel)
+    np.testing.assert_allclose(plan.placements[k].xy, before + [0.05, 0.03])
+    ref = plan.reference(t)
+    np.testing.assert_allclose(ref.com_pos, pos, atol=1e-12)
+    np.testing.assert_allclose(ref.com_vel, vel, atol=1e-9)
+    land = plan.reference(plan.t_land[k])
+    np.testing.assert_allclose(land.feet[LEFT, :2], before + [0.05, 0.03], atol=1e-9)
+    with pytest.raises(ValueError, match="index"):
+        gp.shift_footstep(0, 0.0, 0.0, t)
+
+
+def test_bad_config():
+    with pytest.raises(ValueError, match="single_support"):
+        GaitConfig(single_support=0.0)
+    with pytest.raises(ValueError, match="transfer"):
+        GaitConfig(transfer="septic")
+    with pytest.raises(ValueError, match="vx"):
+        Command(vx=float("nan"))
