@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import bisect
 import math
+from functools import lru_cache
 from math import factorial
 
 import numpy as np
@@ -41,6 +42,7 @@ from lipgym.lip.piecewise import PiecewisePolynomial, horner
 __all__ = ["BoundedCoM", "bounded_maps"]
 
 
+@lru_cache(maxsize=64)
 def bounded_maps(n_coeffs: int, omega: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     """Matrices ``Mu, Ms`` (K×K) with ``P = c @ Mu.T`` and ``Q = c @ Ms.T`` on coefficient rows.
 
@@ -53,6 +55,8 @@ def bounded_maps(n_coeffs: int, omega: float) -> tuple[NDArray[np.float64], NDAr
             v = factorial(n + k) / factorial(n) * omega ** (-k)
             mu[n, n + k] = v
             ms[n, n + k] = v if k % 2 == 0 else -v
+    mu.setflags(write=False)
+    ms.setflags(write=False)
     return mu, ms
 
 
@@ -124,19 +128,12 @@ class BoundedCoM:
         acc = self._pos.copy()
         acc[:, : c.shape[1]] -= c
         self._acc = omega**2 * acc
-        # Python-float copies for the scalar fast path.
+        # Python-float copies for the scalar fast path, built on the first scalar query.
         self._breaks_list = breaks.tolist()
         self._h_list = h.tolist()
         self._d_list = d
         self._s_list = s
-        self._rows = {
-            "pos": self._pos.tolist(),
-            "vel": self._vel.tolist(),
-            "acc": self._acc.tolist(),
-            "xu": pu.tolist(),
-            "xs": ps.tolist(),
-            "zmp": c.tolist(),
-        }
+        self._rows: dict[str, list[list[float]]] = {}
         # Weights of the two exponentials per quantity: value = poly + a·E_u + b·E_s.
         w = 0.5 * omega
         self._exp_weights = {
@@ -196,14 +193,17 @@ class BoundedCoM:
     def _eval(self, key: str, t: ArrayLike) -> NDArray[np.float64] | float:
         wu, ws = self._exp_weights[key]
         om = self._omega
-        if np.ndim(t) == 0:
+        if isinstance(t, float | int) or np.ndim(t) == 0:
             tf = float(t)  # type: ignore[arg-type]
             if not tf >= self._breaks_list[0]:
                 raise ValueError(f"t must be >= t0 = {self.t0}, got {tf}")
             j = bisect.bisect_right(self._breaks_list, tf) - 1
             tau = tf - self._breaks_list[j]
+            rows = self._rows.get(key)
+            if rows is None:
+                rows = self._rows[key] = self._coef_arrays[key].tolist()
             acc = 0.0
-            for c in reversed(self._rows[key][j]):
+            for c in reversed(rows[j]):
                 acc = acc * tau + c
             if wu:
                 dj = self._d_list[j]
@@ -255,13 +255,13 @@ class BoundedCoM:
         om = self._omega
         eu = self._d_list[j] * math.exp(-om * (self._h_list[j] - tau)) if self._d_list[j] else 0.0
         es = self._s_list[j] * math.exp(-om * tau)
+        rows = self._rows.get("state")
+        if rows is None:
+            rows = self._rows["state"] = np.stack(
+                [self._pos, self._vel, self._acc], axis=-1
+            ).tolist()
         p = v = a = 0.0
-        for cp, cv, ca in zip(
-            reversed(self._rows["pos"][j]),
-            reversed(self._rows["vel"][j]),
-            reversed(self._rows["acc"][j]),
-            strict=True,
-        ):
+        for cp, cv, ca in reversed(rows[j]):
             p = p * tau + cp
             v = v * tau + cv
             a = a * tau + ca

@@ -13,6 +13,7 @@ the seed paper). Sums and scalings build ZMP references by the linearity of eq. 
 from __future__ import annotations
 
 import bisect
+import math
 from collections.abc import Sequence
 from math import comb
 
@@ -23,7 +24,8 @@ __all__ = ["PiecewisePolynomial", "horner", "taylor_shift"]
 
 
 def _finite(name: str, value: NDArray[np.float64]) -> None:
-    if not np.all(np.isfinite(value)):
+    # a finite sum is the cheap test; only a non-finite sum needs the element-wise one
+    if not math.isfinite(float(value.sum())) and not np.isfinite(value).all():
         raise ValueError(f"{name} must be finite (no NaN or inf)")
 
 
@@ -78,26 +80,45 @@ class PiecewisePolynomial:
         if b.ndim != 1 or b.size == 0:
             raise ValueError(f"breaks must be a non-empty 1-D sequence, got shape {b.shape}")
         _finite("breaks", b)
-        if b.size > 1 and not np.all(np.diff(b) > 0):
+        if b.size > 1 and not (b[1:] > b[:-1]).all():
             raise ValueError("breaks must be strictly increasing (t0 < t1 < ... < tM-1)")
-        rows = _as_rows(coeffs)
-        if len(rows) != b.size:
-            raise ValueError(
-                f"coeffs must have one row per break: got {len(rows)} rows for {b.size} breaks"
-            )
-        n_k = max(len(r) for r in rows)
-        if n_k == 0:
-            raise ValueError("coeffs rows must hold at least one coefficient")
-        c = np.zeros((b.size, n_k))
-        for j, r in enumerate(rows):
-            c[j, : len(r)] = r
+        if isinstance(coeffs, np.ndarray) and coeffs.ndim == 2 and coeffs.shape[1] > 0:
+            c = np.array(coeffs, dtype=float)  # fast path: one copy, no per-row work
+            if c.shape[0] != b.size:
+                raise ValueError(
+                    f"coeffs must have one row per break: got {c.shape[0]} rows for {b.size} breaks"
+                )
+        else:
+            rows = _as_rows(coeffs)
+            if len(rows) != b.size:
+                raise ValueError(
+                    f"coeffs must have one row per break: got {len(rows)} rows for {b.size} breaks"
+                )
+            n_k = max(len(r) for r in rows)
+            if n_k == 0:
+                raise ValueError("coeffs rows must hold at least one coefficient")
+            c = np.zeros((b.size, n_k))
+            for j, r in enumerate(rows):
+                c[j, : len(r)] = r
         _finite("coeffs", c)
         self._breaks = b
         self._coeffs = c
         self._breaks.setflags(write=False)
         self._coeffs.setflags(write=False)
         self._breaks_list = b.tolist()
-        self._coeffs_list = c.tolist()
+        self._coeffs_list: list[list[float]] | None = None  # built on the first scalar query
+
+    @classmethod
+    def _trusted(cls, breaks: NDArray[np.float64], coeffs: NDArray[np.float64]):
+        """Construct from arrays this module built from validated input (no checks)."""
+        self = object.__new__(cls)
+        self._breaks = np.asarray(breaks, dtype=float)
+        self._coeffs = np.asarray(coeffs, dtype=float)
+        self._breaks.setflags(write=False)
+        self._coeffs.setflags(write=False)
+        self._breaks_list = self._breaks.tolist()
+        self._coeffs_list = None
+        return self
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -212,7 +233,7 @@ class PiecewisePolynomial:
         keep[2 : 2 * n : 2] = ends[:-1] < ts[1:]
         if n and ts[0] == t0:
             keep[0] = False
-        return cls(breaks[keep], rows[keep])
+        return cls._trusted(breaks[keep], rows[keep])
 
     def restrict(self, t_start: float) -> PiecewisePolynomial:
         """The same function on ``[t_start, +inf)`` only (a plan that starts later)."""
@@ -220,7 +241,7 @@ class PiecewisePolynomial:
         j = self.piece_index(t_start)
         shift = t_start - self._breaks_list[j]
         head = taylor_shift(self._coeffs[j : j + 1], np.array([shift]))
-        return PiecewisePolynomial(
+        return PiecewisePolynomial._trusted(
             np.concatenate([[t_start], self._breaks[j + 1 :]]),
             np.concatenate([head, self._coeffs[j + 1 :]]),
         )
@@ -275,9 +296,11 @@ class PiecewisePolynomial:
         """Value (or ``derivative``-th time derivative) at ``t``; scalar in, float out."""
         if derivative:
             return self.derivative(derivative)(t)
-        if np.ndim(t) == 0:
+        if isinstance(t, float | int) or np.ndim(t) == 0:
             j = self.piece_index(t)  # type: ignore[arg-type]
             tau = float(t) - self._breaks_list[j]  # type: ignore[arg-type]
+            if self._coeffs_list is None:
+                self._coeffs_list = self._coeffs.tolist()
             acc = 0.0
             for c in reversed(self._coeffs_list[j]):
                 acc = acc * tau + c
