@@ -1,5 +1,27 @@
-"""Analytical walking controller building blocks: sensing, whole-body IK, static feed-forward."""
+"""Control layer: measured contacts and CoM, stabilizer, whole-body IK, analytical controller."""
 
+from lipgym.control.controller import AnalyticalController, ControllerConfig, ControlOutput
+from lipgym.control.feedforward import StaticFeedforward
+from lipgym.control.ik import IKConfig, IKResult, WholeBodyIK
 from lipgym.control.sensors import UNLOADED_FZ, ContactMeasurement, com_state, measure_contacts
+from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
+from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
 
-__all__ = ["UNLOADED_FZ", "ContactMeasurement", "com_state", "measure_contacts"]
+__all__ = [
+    "UNLOADED_FZ",
+    "AnalyticalController",
+    "ContactMeasurement",
+    "ControlOutput",
+    "ControllerConfig",
+    "IKConfig",
+    "IKResult",
+    "Stabilizer",
+    "StabilizerConfig",
+    "StabilizerOutput",
+    "StaticFeedforward",
+    "StepAdjustConfig",
+    "StepAdjuster",
+    "WholeBodyIK",
+    "com_state",
+    "measure_contacts",
+]

@@ -101,4 +101,4 @@ class StaticFeedforward:
         for side, body in enumerate(self._feet):
             if loaded[side]:  # adds Jᵀ(−F) + J_rᵀ(−M) at the point
                 mujoco.mj_applyFT(model, data, neg_f[side], neg_m[side], p[side], body, gen)
-        return gen[self._legs]
+        return gen[self._legs].copy()

@@ -17,11 +17,16 @@ rows  task
 15:18 right foot orientation (rad)
 ====  =====================================================================
 
-Each iteration linearises with ``mj_jacSubtreeCom`` / ``mj_jacBody`` (after ``mj_kinematics`` and
-``mj_comPos``) and takes the damped step Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e, integrated on the configuration
-manifold with ``mj_integratePos``; leg joints are then clipped to their ranges. The IK owns its
-``MjData`` (never the simulation's); after a solve ``ik.data`` holds the solution with kinematics
-and ``subtree_com``/``cinert`` current (ready for :mod:`lipgym.control.feedforward`).
+Each solve starts from the previous solution plus the previous solve's change (a secant predictor,
+:attr:`IKConfig.extrapolate`). Each iteration linearises with ``mj_jacSubtreeCom`` /
+``mj_jacBody`` (after ``mj_kinematics`` and ``mj_comPos``) and takes the damped step
+Δq = Jᵀ (J Jᵀ + λ² I)⁻¹ e with λ² = λ₀² + w‖e‖², integrated on the configuration manifold with
+``mj_integratePos``; leg joints are then clipped to their ranges. The Jacobian is kept while the
+configuration does not change (:meth:`WholeBodyIK.velocities` after a solve computes it once).
+
+The IK owns its ``MjData`` (never the simulation's); after a solve ``ik.data`` holds the solution
+with kinematics and ``subtree_com``/``cinert`` current and zero velocity (ready for
+:class:`lipgym.control.feedforward.StaticFeedforward`).
 """
 
 from __future__ import annotations
@@ -49,21 +54,36 @@ class IKConfig:
     Attributes:
         max_iters: Newton/DLS iterations per :meth:`WholeBodyIK.solve` at most.
         tol: stop when every task error norm is below this (m for positions, rad for rotations).
-        damping: λ of the damped least squares (in task units, m or rad); small, the task is square
+        damping: constant part λ₀ of the damping (task units, m or rad); small, the task is square
             and well conditioned away from a straight knee.
+        error_damping: w of the error-dependent part: λ² = λ₀² + w·‖e‖² (Levenberg–Marquardt as
+            in Sugihara 2011), so unreachable targets (straight knee) give bounded, smooth steps
+            while the convergence near a solution stays quadratic. :meth:`WholeBodyIK.velocities`
+            uses λ₀ only.
         max_step: cap on ``max |Δq|`` of one iteration (m or rad); larger steps are scaled down.
         clip_limits: clip the leg joints to their ``jnt_range`` after every iteration.
+        extrapolate: start each solve from the previous solution plus the previous solve's change
+            (a secant predictor; the targets of a smooth trajectory sampled at a fixed rate then
+            need about one DLS step instead of two). Off: start from the previous solution.
+            :meth:`WholeBodyIK.reset` clears the history.
     """
 
     max_iters: int = 4
     tol: float = 1e-6
     damping: float = 1e-4
+    error_damping: float = 0.5
     max_step: float = 0.5
     clip_limits: bool = True
+    extrapolate: bool = True
 
     def __post_init__(self) -> None:
-        if self.max_iters < 0 or self.tol <= 0 or self.damping < 0 or self.max_step <= 0:
-            raise ValueError("IKConfig needs max_iters >= 0, tol > 0, damping >= 0, max_step > 0")
+        if (
+            min(self.max_iters, self.damping, self.error_damping) < 0
+            or min(self.tol, self.max_step) <= 0
+        ):
+            raise ValueError(
+                "IKConfig needs max_iters, damping, error_damping >= 0 and tol, max_step > 0"
+            )
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,12 +154,17 @@ class WholeBodyIK:
         self._err = np.zeros(N_TASK)
         self._dq = np.zeros(N_TASK)
         self._qvel = np.zeros(nv)
+        self._step = np.zeros(nv)  # the last solve's change of configuration (qvel layout)
+        self._start = np.zeros(model.nq)
+        self._has_step = False
         self._chol = np.eye(N_TASK)
         self._quat_des = np.zeros((3, 4))  # pelvis, left foot, right foot
         self._pos_des = np.zeros((3, 3))  # CoM, left foot, right foot
         self._res = np.zeros(3)
         self._xdot = np.zeros(N_TASK)
-        self._lam2_eye = np.asfortranarray(self.config.damping**2 * np.eye(N_TASK))
+        self._lam2 = self.config.damping**2
+        self._eye = np.asfortranarray(np.eye(N_TASK))
+        self._chol_lam2 = -1.0
         self._jac_valid = False
         self._norms = [0.0] * 6
         # cached views (MjData buffers never move): (target, current, error block) per task
@@ -169,6 +194,7 @@ class WholeBodyIK:
             raise ValueError(f"qpos must have shape ({self.model.nq},), got {q.shape}")
         self.data.qpos[:] = q
         self.data.qvel[:] = 0.0
+        self._has_step = False
         self._forward()
 
     def _forward(self) -> None:
@@ -206,30 +232,33 @@ class WholeBodyIK:
         return norms
 
     def _jacobian(self) -> None:
-        """Task Jacobian (18, 18) at the current configuration and the Cholesky factor of
-        J Jᵀ + λ² I (kept until the configuration changes)."""
+        """Task Jacobian (18, 18) at the current configuration (kept until it changes)."""
         m, d, jf = self.model, self.data, self._jfull
         mujoco.mj_jacSubtreeCom(m, d, jf[0:3], self._pelvis)
         mujoco.mj_jacBody(m, d, None, jf[3:6], self._pelvis)
         left, right = self._feet
         mujoco.mj_jacBody(m, d, jf[6:9], jf[9:12], left)
         mujoco.mj_jacBody(m, d, jf[12:15], jf[15:18], right)
-        jac = self._jac
-        np.take(jf, self._cols, axis=1, out=jac)
-        # upper triangle of J Jᵀ + λ² I (jac.T is the Fortran view of J, trans=1 gives J Jᵀ)
-        a = blas.dsyrk(1.0, jac.T, beta=1.0, c=self._lam2_eye, trans=1)
-        self._chol, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
-        if info != 0:  # J Jᵀ singular (damping 0 at a singularity): regularise minimally
-            a = blas.dsyrk(1.0, jac.T, beta=1.0, c=np.eye(N_TASK, order="F") * 1e-12, trans=1)
-            self._chol, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
+        np.take(jf, self._cols, axis=1, out=self._jac)
         self._jac_valid = True
+        self._chol_lam2 = -1.0
 
-    def _dls(self, rhs: _F64, out: _F64) -> _F64:
-        """out = Jᵀ (J Jᵀ + λ² I)⁻¹ rhs with the current factor (computes it when stale)."""
+    def _dls(self, rhs: _F64, lam2: float, out: _F64) -> _F64:
+        """out = Jᵀ (J Jᵀ + λ² I)⁻¹ rhs at the current configuration (J and the Cholesky factor
+        are computed when stale)."""
         if not self._jac_valid:
             self._jacobian()
+        jac = self._jac
+        if lam2 != self._chol_lam2:
+            eye = self._eye
+            # upper triangle of J Jᵀ + λ² I (jac.T is the Fortran view of J; trans=1: J Jᵀ)
+            a = blas.dsyrk(1.0, jac.T, beta=max(lam2, 1e-14), c=eye, trans=1)
+            self._chol, info = lapack.dpotrf(a, lower=0, clean=0, overwrite_a=1)
+            if info != 0:
+                raise np.linalg.LinAlgError("IK: J Jᵀ + λ² I not positive definite")
+            self._chol_lam2 = lam2
         y, _ = lapack.dpotrs(self._chol, rhs, lower=0)
-        return np.matmul(self._jac.T, y, out=out)
+        return np.matmul(jac.T, y, out=out)
 
     def _clip(self) -> int:
         """Clip the leg joints to their ranges; the number of joints that were clipped."""
@@ -254,7 +283,8 @@ class WholeBodyIK:
         foot_pos: ArrayLike,
         foot_rot: ArrayLike,
     ) -> IKResult:
-        """Solve for the configuration meeting the task targets, warm-started from the last one.
+        """Solve for the configuration meeting the task targets, warm-started from the last one
+        (extrapolated, see :attr:`IKConfig.extrapolate`).
 
         Args:
             com: (3,) whole-body CoM target (m, world).
@@ -274,11 +304,21 @@ class WholeBodyIK:
         mujoco.mju_mat2Quat(self._quat_des[2], frot[1])
 
         qvel, cols, qpos = self._qvel, self._cols, self.data.qpos
+        start = self._start
+        start[:] = qpos
+        clipped = self._clipped
+        if cfg.extrapolate and self._has_step:  # secant predictor: repeat the last solve's step
+            mujoco.mj_integratePos(self.model, qpos, self._step, 1.0)
+            clipped = self._clip() if cfg.clip_limits and self._limited else 0
+            self._forward()
         norms = self._error()
         it = 0
-        clipped = self._clipped
         while max(norms) > cfg.tol and it < cfg.max_iters:
-            dq = self._dls(self._err, self._dq)  # reuses J when still valid at this qpos
+            e2 = sum(n * n for n in norms)
+            # Levenberg–Marquardt damping (Sugihara 2011): heavy far from a solution or for
+            # unreachable targets, vanishing near one (quadratic convergence kept)
+            lam2 = self._lam2 + cfg.error_damping * e2
+            dq = self._dls(self._err, lam2, self._dq)  # reuses J when valid at this qpos
             big = float(np.abs(dq).max())
             if big > cfg.max_step:
                 dq *= cfg.max_step / big
@@ -289,6 +329,8 @@ class WholeBodyIK:
             norms = self._error()
             it += 1
         self._clipped = clipped
+        mujoco.mj_differentiatePos(self.model, self._step, 1.0, start, qpos)
+        self._has_step = True
         return IKResult(
             qpos=qpos.copy(),
             leg_qpos=qpos[self._leg_q].copy(),
@@ -310,7 +352,7 @@ class WholeBodyIK:
     ) -> _F64:
         """Leg joint velocities (12,) (rad/s) realising the task velocities at the last solution.
 
-        q̇ = J⁻¹ ẋ (damped like :meth:`solve`) with the same task Jacobian; the base part of q̇ is
+        q̇ = Jᵀ (J Jᵀ + λ₀² I)⁻¹ ẋ ≈ J⁻¹ ẋ with the task Jacobian at the solution; the base part is
         kept in ``self.base_velocity`` (6,: linear world, angular in the pelvis frame, as in
         ``qvel``). Use it as the velocity feed-forward of the joint PD.
 
@@ -326,6 +368,6 @@ class WholeBodyIK:
         fv = np.asarray(foot_vel, dtype=float)
         fw = np.asarray(foot_angvel, dtype=float)
         x[6:9], x[9:12], x[12:15], x[15:18] = fv[0], fw[0], fv[1], fw[1]
-        qd = self._dls(x, np.empty(N_TASK))
+        qd = self._dls(x, self._lam2, np.empty(N_TASK))
         self.base_velocity = qd[:6]
         return qd[6:]

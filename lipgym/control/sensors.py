@@ -136,11 +136,12 @@ def measure_contacts(
     """Measure the floor contact forces on the robot from ``data.contact`` and the solver forces.
 
     For each contact of the floor with a robot geom, ``mj_contactForce`` gives the force in the
-    contact frame (normal first); ``frame.reshape(3, 3).T @ f[:3]`` rotates it to the world. MuJoCo's
-    contact normal points from geom1 to geom2 and the returned force acts on geom2 (the floor plane
-    is geom1 in practice); the sign is flipped when the robot geom is geom1. Per foot: total force,
-    normal force, CoP (fz-weighted mean of the contact points, z on the floor), wrench about the sole
-    centre. Overall: Σ f, Σ f_z, ZMP, non-foot contacts.
+    contact frame (normal first); ``frame.reshape(3, 3).T @ f[:3]`` rotates it to the world.
+    MuJoCo's contact normal points from geom1 to geom2 and the returned force acts on geom2 (the
+    floor plane is geom1 in practice); the sign is flipped when the robot geom is geom1. Per foot:
+    total force, normal force, CoP (fz-weighted mean of the contact points, z on the floor), wrench
+    about the sole centre. Overall: Σ f, Σ f_z, ZMP, non-foot contacts. The floor is assumed
+    horizontal (a plane at its ``geom_pos`` height).
 
     Args:
         model, data: the simulation (``data.contact`` and ``efc_force`` current, e.g. after
@@ -245,9 +246,7 @@ def measure_contacts(
     return m
 
 
-def com_state(
-    model: mujoco.MjModel, data: mujoco.MjData, robot: LoadedRobot
-) -> tuple[_F64, _F64]:
+def com_state(model: mujoco.MjModel, data: mujoco.MjData, robot: LoadedRobot) -> tuple[_F64, _F64]:
     """Whole-robot centre of mass and its velocity (m, m/s, world).
 
     The CoM is ``data.subtree_com[robot.pelvis_id]``: the pelvis carries the free joint, so its

@@ -86,15 +86,11 @@ def stance_path_pose(left: Footstep | NDArray, right: Footstep | NDArray) -> Pat
     """The path pose between two footsteps (or two (x, y, yaw) arrays): midpoint, mean yaw."""
     lp = left.pose if isinstance(left, Footstep) else np.asarray(left, dtype=float)
     rp = right.pose if isinstance(right, Footstep) else np.asarray(right, dtype=float)
-    heading = math.atan2(
-        math.sin(lp[2]) + math.sin(rp[2]), math.cos(lp[2]) + math.cos(rp[2])
-    )
+    heading = math.atan2(math.sin(lp[2]) + math.sin(rp[2]), math.cos(lp[2]) + math.cos(rp[2]))
     return PathPose(0.5 * (lp[0] + rp[0]), 0.5 * (lp[1] + rp[1]), heading)
 
 
-def next_footstep(
-    previous: Footstep, command: Command | None, config: GaitConfig
-) -> Footstep:
+def next_footstep(previous: Footstep, command: Command | None, config: GaitConfig) -> Footstep:
     """The footstep after ``previous`` (of the other side) for ``command``; ``None`` = stop.
 
     A stop places the foot beside the previous one (same path pose): the feet end side by side.

@@ -177,7 +177,6 @@ class WalkingPlan:
         )
 
 
-
 class GaitPlanner:
     """Plans footsteps from a command and keeps a bounded :class:`WalkingPlan` up to date.
 
