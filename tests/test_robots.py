@@ -112,22 +112,22 @@ def test_gains_applied_as_spec_says(robot: LoadedRobot):
     act = robot.leg_actuator_ids
     np.testing.assert_allclose(m.actuator_gainprm[act, 0], kp)
     np.testing.assert_allclose(m.actuator_biasprm[act, 1], -kp)
-    np.testing.assert_allclose(m.actuator_biasprm[act, 2], 0.0)
-    np.testing.assert_allclose(m.dof_damping[robot.leg_dof_adr], kd)
-    np.testing.assert_allclose(m.dof_damping[robot.leg_dof_adr[[0, 3, 4]]], [30, 30, 15])
+    np.testing.assert_allclose(m.actuator_biasprm[act, 2], -kd)
+    np.testing.assert_allclose(-m.actuator_biasprm[act[[0, 3, 4]], 2], [30, 30, 15])
+    assert np.all(m.dof_damping[robot.leg_dof_adr] == 0.0)
     # arms and waist keep the model's position gains (kp 500, kv from dampratio, no joint damping)
     others = np.setdiff1d(np.arange(m.nu), act)
     np.testing.assert_allclose(m.actuator_gainprm[others, 0], 500.0)
     assert np.all(m.actuator_biasprm[others, 2] < 0.0)
     assert np.all(m.dof_damping[robot.actuator_dof_adr[others]] == 0.0)
-    # the joint torque is kp (ctrl - q) - kd qdot
+    # the joint torque is the drive's PD kp (ctrl - q) - kd qdot
     data = mujoco.MjData(m)
     reset_to_crouch(m, data, robot)
     data.qvel[robot.leg_dof_adr] = 0.1
     data.ctrl[act] += 0.01
     mujoco.mj_forward(m, data)
-    np.testing.assert_allclose(data.actuator_force[act], kp * 0.01, rtol=1e-9)
-    np.testing.assert_allclose(data.qfrc_passive[robot.leg_dof_adr], -kd * 0.1, rtol=1e-9)
+    np.testing.assert_allclose(data.actuator_force[act], kp * 0.01 - kd * 0.1, rtol=1e-9)
+    np.testing.assert_allclose(data.qfrc_passive[robot.leg_dof_adr], 0.0, atol=1e-12)
 
 
 def test_stored_crouch_matches_solve(robot: LoadedRobot):

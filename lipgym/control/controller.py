@@ -225,8 +225,9 @@ class AnalyticalController:
             sole[2] += stab.foot_dz[i]
             foot_pos[i] = sole - off
             foot_rot[i] = rot
-            foot_w[i, 2] = ref.feet_rate[i, 3]
-            foot_vel[i] = ref.feet_rate[i, :3] - np.cross(foot_w[i], off)
+            wz = foot_w[i, 2] = ref.feet_rate[i, 3]
+            # body-origin velocity = sole velocity − ω × (sole offset), ω = (0, 0, wz)
+            foot_vel[i] = ref.feet_rate[i, :3] - np.array([-wz * off[1], wz * off[0], 0.0])
         ik = self.ik.solve(com_t, _rot_z(yaw), foot_pos, foot_rot)
         q_des = ik.leg_qpos.copy()
         for i in (0, 1):

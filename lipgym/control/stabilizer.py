@@ -61,7 +61,7 @@ class StabilizerConfig:
         enabled: master switch (False: pass the plan through untouched).
     """
 
-    dcm_gain: float = 1.0
+    dcm_gain: float = 3.0
     support_margin: float = 0.005
     foot_damping: float = 10.0
     foot_damping_leak: float = 1.0
@@ -121,18 +121,28 @@ def clip_to_support(
             width (m); contact: (2,) which soles count.
     """
     hx, hy = max(half_size[0] - margin, 0.0), max(half_size[1] - margin, 0.0)
-    corners = []
-    for i in (0, 1):
-        if not contact[i]:
-            continue
+    px, py = float(point[0]), float(point[1])
+    feet = [i for i in (0, 1) if contact[i]]
+    if not feet:
+        return np.array([px, py])
+    boxes = []
+    for i in feet:  # point in each sole's frame; inside a sole → done
         c, s = math.cos(yaws[i]), math.sin(yaws[i])
-        for sx, sy in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy)):
-            corners.append((centres[i, 0] + c * sx - s * sy, centres[i, 1] + s * sx + c * sy))
-    if not corners:
-        return np.asarray(point, dtype=float).copy()
-    pts = np.array(corners)
-    hull = _convex_hull(pts)
-    return _closest_in_polygon(np.asarray(point, dtype=float), hull)
+        cx, cy = float(centres[i][0]), float(centres[i][1])
+        lx, ly = c * (px - cx) + s * (py - cy), -s * (px - cx) + c * (py - cy)
+        if abs(lx) <= hx and abs(ly) <= hy:
+            return np.array([px, py])
+        boxes.append((c, s, cx, cy, lx, ly))
+    if len(boxes) == 1:  # clip to the rectangle in its own frame
+        c, s, cx, cy, lx, ly = boxes[0]
+        lx, ly = min(max(lx, -hx), hx), min(max(ly, -hy), hy)
+        return np.array([cx + c * lx - s * ly, cy + s * lx + c * ly])
+    corners = [
+        (cx + c * sx - s * sy, cy + s * sx + c * sy)
+        for c, s, cx, cy, _, _ in boxes
+        for sx, sy in ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))
+    ]
+    return _closest_in_polygon(np.array([px, py]), _convex_hull(np.array(corners)))
 
 
 def _convex_hull(pts: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -282,9 +292,10 @@ class Stabilizer:
             c, s = math.cos(foot_yaws[i]), math.sin(foot_yaws[i])
             x_axis, y_axis = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
             if foot_fz[i] >= cfg.foot_damping_min_load:
-                r = np.array([cop[i, 0] - centres[i, 0], cop[i, 1] - centres[i, 1], 0.0])
-                tau_des = np.cross(r, foot_force[i])
-                err = foot_torque[i] - tau_des
+                rx, ry = cop[i, 0] - centres[i, 0], cop[i, 1] - centres[i, 1]
+                fx, fy, fz = foot_force[i]
+                # τ_des = r × f with r = (rx, ry, 0) from the sole centre to the desired CoP
+                err = foot_torque[i] - np.array([ry * fz, -rx * fz, rx * fy - ry * fx])
                 rate = np.array([err @ y_axis, err @ x_axis]) / cfg.foot_damping
                 rate -= st.ankle[i] / cfg.foot_damping_leak
             else:

@@ -7,12 +7,14 @@ attribute: the :class:`mujoco.MjSpec` holds it as a *positive* ``biasprm[2]`` an
 turns it into ``−kv`` from the joint's reflected inertia at ``qpos0`` (G1 legs: kv 4.5–15.8
 N·m·s/rad). The compiled value is then a plain ``−kv``: changing ``gainprm``/``biasprm[1]``
 afterwards (or calling ``mj_setConst``) does not recompute it. So :func:`apply_gains` sets, on
-each leg actuator, ``gainprm[0] = kp``, ``biasprm[1] = −kp`` and ``biasprm[2] = 0``, and puts the
-spec's kd into the joint's passive ``dof_damping`` (integrated implicitly by ``implicitfast``).
-The leg joint torque is then ``kp·(ctrl − q)`` (clamped to the joint's ``actuatorfrcrange``)
-``− kd·q̇`` (passive), besides the joints' frictionloss 0.3 N·m; so a velocity feed-forward is
-``ctrl = q_des + kd·q̇_des/kp``. Arm and waist actuators keep the model's gains (kp 500, kv from
-dampratio 1, no joint damping).
+each leg actuator, ``gainprm[0] = kp``, ``biasprm[1] = −kp`` and ``biasprm[2] = −kd`` with the
+spec's gains: the leg joint torque is the drive's PD ``kp·(ctrl − q) − kd·q̇``, clamped as a whole
+to the joint's ``actuatorfrcrange`` (as a real drive's torque limit), besides the joints'
+frictionloss 0.3 N·m; ``implicitfast`` integrates the ``kd`` term implicitly. A velocity
+feed-forward ``ctrl = q_des + kd·q̇_des/kp`` then makes it ``kp·(q_des − q) + kd·(q̇_des − q̇)``:
+damping of the velocity *error*, so a fast swing costs no torque (a passive ``dof_damping`` of the
+same size would have to be overcome by the actuator and saturated the swing hip at 0.25 m/s).
+Arm and waist actuators keep the model's gains (kp 500, kv from dampratio 1).
 """
 
 from __future__ import annotations
@@ -225,8 +227,8 @@ def _resolve_leg(model: mujoco.MjModel, spec: RobotSpec, side: int) -> LegIds:
 def apply_gains(model: mujoco.MjModel, robot: LoadedRobot) -> None:
     """Write the spec's leg gains into ``model`` (see the module docstring for the convention).
 
-    Leg actuators: ``gainprm[0] = kp``, ``biasprm[1] = −kp``, ``biasprm[2] = 0`` (no actuator
-    damping); leg joints: ``dof_damping = kd``. Other actuators and joints are left as they are.
+    Leg actuators: ``gainprm[0] = kp``, ``biasprm[1] = −kp``, ``biasprm[2] = −kd``. Other
+    actuators and all joints' passive parameters are left as they are.
     """
     spec = robot.spec
     kp = np.asarray(spec.leg_kp * 2)
@@ -241,8 +243,7 @@ def apply_gains(model: mujoco.MjModel, robot: LoadedRobot) -> None:
     model.actuator_gainprm[act, 0] = kp
     model.actuator_biasprm[act, 0] = 0.0
     model.actuator_biasprm[act, 1] = -kp
-    model.actuator_biasprm[act, 2] = 0.0
-    model.dof_damping[robot.leg_dof_adr] = kd
+    model.actuator_biasprm[act, 2] = -kd
 
 
 def _sole_points_world(data: mujoco.MjData, robot: LoadedRobot) -> NDArray[np.float64]:

@@ -100,9 +100,8 @@ class RobotSpec:
             loader recomputes it from the kinematics, this is the nominal value.
         com_height: walking CoM height above the floor (m), the LIP height.
         leg_kp: (6,) position gain per leg joint (N·m/rad), written into the leg actuators.
-        leg_kd: (6,) joint damping per leg joint (N·m·s/rad), written into ``dof_damping``; the leg
-            actuators' own velocity gain is zeroed so this is the only damping besides
-            frictionloss.
+        leg_kd: (6,) damping gain per leg joint (N·m·s/rad), written into the leg actuators'
+            velocity gain (``biasprm[2] = −kd``), so it is part of the torque-limited drive PD.
         leg_torque_limits: (6,) symmetric torque limit per leg joint (N·m), cross-checked against
             the model's ``jnt_actfrcrange`` at load.
         sole_size: nominal (length, width) of the sole rectangle (m), cross-checked at load

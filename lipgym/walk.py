@@ -1,0 +1,374 @@
+"""Run the plan-only (analytical) walking controller in MuJoCo and measure it.
+
+    python -m lipgym.walk --speed 0.3 [--lateral 0] [--yaw-rate 0] --duration 60 --seed 0
+        [--push-impulse N_s --push-dir x|y|-x|-y --push-time s] [--no-step-adjust]
+        [--json metrics.json] [--video walk.mp4] [--plot walk.png]
+
+The robot starts standing in the crouch (the seed perturbs the joint angles slightly), walks with
+the command for ``--duration`` seconds, then stops and stands for ``--stand`` seconds.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import math
+import sys
+from dataclasses import dataclass, field
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from lipgym.control import AnalyticalController, ControllerConfig
+from lipgym.control.controller import pelvis_tilt
+from lipgym.control.stabilizer import clip_to_support
+from lipgym.gait import Command
+from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
+
+__all__ = ["WalkResult", "WalkScenario", "main", "simulate_walk"]
+
+PUSH_DIRS = {"x": (1.0, 0.0), "-x": (-1.0, 0.0), "y": (0.0, 1.0), "-y": (0.0, -1.0)}
+
+
+@dataclass(frozen=True)
+class WalkScenario:
+    """One walking run.
+
+    Attributes:
+        speed, lateral, yaw_rate: the command (m/s, m/s, rad/s).
+        duration: walking time before the stop (s).
+        stand: standing time after the stop is commanded (s).
+        seed: perturbs the initial joint angles and velocities.
+        init_noise: size of that perturbation (rad, rad/s).
+        settle: standing time before walking starts (s).
+        push_impulse: impulse at the pelvis (N·s), 0 for none.
+        push_dir: "x", "-x", "y" or "-y" (world frame).
+        push_time: walking time at which the push starts (s).
+        push_duration: the push is a constant force over this window (s).
+        step_adjust: online step adjustment on/off (None: the controller's default).
+        record: keep time series for plots.
+    """
+
+    speed: float = 0.25
+    lateral: float = 0.0
+    yaw_rate: float = 0.0
+    duration: float = 10.0
+    stand: float = 2.0
+    seed: int = 0
+    init_noise: float = 0.01
+    settle: float = 0.3
+    push_impulse: float = 0.0
+    push_dir: str = "x"
+    push_time: float = 3.0
+    push_duration: float = 0.1
+    step_adjust: bool | None = None
+    record: bool = False
+
+    def __post_init__(self) -> None:
+        if self.push_dir not in PUSH_DIRS:
+            raise ValueError(f"push_dir must be one of {sorted(PUSH_DIRS)}, got {self.push_dir!r}")
+        for name in ("duration", "stand", "settle", "push_duration", "init_noise"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        if not (math.isfinite(self.push_impulse) and self.push_impulse >= 0):
+            raise ValueError(f"push_impulse must be finite and >= 0 N·s, got {self.push_impulse}")
+
+
+@dataclass
+class WalkResult:
+    """Metrics of a run (SI units) and, if recorded, its time series."""
+
+    distance_m: float
+    mean_speed_mps: float
+    fell: bool
+    fall_time_s: float | None
+    duration_s: float
+    com_rms_m: float
+    zmp_rms_m: float
+    zmp_outside_fraction: float
+    max_torque_ratio: float
+    steps: int
+    controller_us_per_tick: float
+    controller_us_per_20ms: float
+    realtime_factor: float
+    push_delivered_Ns: float
+    step_adjustments: int
+    series: dict[str, NDArray[np.float64]] = field(default_factory=dict, repr=False)
+
+    def metrics(self) -> dict[str, float | bool | int | None]:
+        """The metrics as a JSON-ready dict (no time series)."""
+        out = dataclasses.asdict(self)
+        out.pop("series")
+        return out
+
+
+def is_fallen(data: mujoco.MjData, robot: LoadedRobot, non_foot_contact: bool) -> bool:
+    """Fallen: pelvis below 0.45 m, tilted more than 0.7 rad, or a non-foot body on the floor."""
+    if non_foot_contact:
+        return True
+    root = int(robot.model.body_jntadr[robot.pelvis_id])
+    qadr = int(robot.model.jnt_qposadr[root])
+    dadr = int(robot.model.jnt_dofadr[root])
+    tilt, _ = pelvis_tilt(data, qadr, dadr)
+    return bool(data.xpos[robot.pelvis_id][2] < 0.45 or np.max(np.abs(tilt)) > 0.7)
+
+
+def _zmp_outside(out, robot: LoadedRobot, data: mujoco.MjData) -> bool | None:
+    c = out.contacts
+    if not np.all(np.isfinite(c.zmp)):
+        return None
+    loaded = c.loaded
+    if not loaded.any():
+        return None
+    yaws = np.array(
+        [
+            math.atan2(data.xmat[leg.foot_body_id][3], data.xmat[leg.foot_body_id][0])
+            for leg in robot.legs
+        ]
+    )
+    half = robot.legs[0].sole.half_size
+    inside = clip_to_support(c.zmp, c.sole_centre[:, :2], yaws, half, loaded, 0.0)
+    return bool(np.hypot(*(inside - c.zmp)) > 1e-3)
+
+
+def simulate_walk(
+    scenario: WalkScenario,
+    robot: LoadedRobot | None = None,
+    config: ControllerConfig | None = None,
+    video_frames: list | None = None,
+    renderer=None,
+    camera=None,
+    fps: int = 30,
+) -> WalkResult:
+    """Run one scenario with the plan-only controller; returns its metrics."""
+    import time
+
+    robot = load_model(G1) if robot is None else robot
+    config = ControllerConfig() if config is None else config
+    if scenario.step_adjust is not None:
+        config = dataclasses.replace(
+            config,
+            step_adjust=dataclasses.replace(config.step_adjust, enabled=scenario.step_adjust),
+        )
+    model = robot.model
+    data = mujoco.MjData(model)
+    rng = np.random.default_rng(scenario.seed)
+    reset_to_crouch(model, data, robot, rng=rng, noise=scenario.init_noise)
+    data.ctrl[:] = robot.crouch_ctrl
+    for _ in range(round(scenario.settle / model.opt.timestep)):
+        mujoco.mj_step(model, data)
+    ctl = AnalyticalController(robot, config)
+    ctl.reset(data, Command(scenario.speed, scenario.lateral, scenario.yaw_rate))
+    start = np.array(data.subtree_com[robot.pelvis_id][:2])
+    dt_phys = model.opt.timestep
+    push_force = np.zeros(6)
+    dx, dy = PUSH_DIRS[scenario.push_dir]
+    if scenario.push_impulse > 0 and scenario.push_duration > 0:
+        f = scenario.push_impulse / scenario.push_duration
+        push_force[:2] = (f * dx, f * dy)
+    delivered = 0.0
+    com_err, zmp_err, outside, torque_ratio = [], [], [], 0.0
+    limits = np.concatenate([leg.torque_limits for leg in robot.legs])
+    leg_dofs = robot.leg_dof_adr
+    series: dict[str, list] = {k: [] for k in ("t", "com", "com_ref", "zmp", "zmp_ref", "zmp_des")}
+    feet_log: list = []
+    fell, fall_time, stopped = False, None, False
+    tick_times: list[float] = []
+    total = scenario.duration + scenario.stand
+    frame_every = max(1, round(1.0 / (fps * config.control_dt)))
+    n_tick = 0
+    wall0 = time.perf_counter()
+    while ctl.time(data) < total - 1e-9:
+        t = ctl.time(data)
+        if not stopped and t >= scenario.duration:
+            ctl.stop(data)
+            stopped = True
+        out = ctl.step(data)
+        tick_times.append(out.tick_time)
+        data.ctrl[:] = out.ctrl
+        for _ in range(ctl.substeps):
+            tp = ctl.time(data) - scenario.push_time
+            if 0.0 <= tp < scenario.push_duration - 1e-12:
+                data.xfrc_applied[robot.pelvis_id] = push_force
+                delivered += float(np.hypot(*push_force[:2])) * dt_phys
+            else:
+                data.xfrc_applied[robot.pelvis_id] = 0.0
+            mujoco.mj_step(model, data)
+        n_tick += 1
+        com_err.append(np.sum((out.com[:2] - out.ref.com_pos) ** 2))
+        if np.all(np.isfinite(out.contacts.zmp)):
+            zmp_err.append(np.sum((out.contacts.zmp - out.ref.zmp) ** 2))
+        o = _zmp_outside(out, robot, data)
+        if o is not None:
+            outside.append(o)
+        torque_ratio = max(
+            torque_ratio, float(np.max(np.abs(data.qfrc_actuator[leg_dofs]) / limits))
+        )
+        if scenario.record:
+            series["t"].append(t)
+            series["com"].append(out.com[:2].copy())
+            series["com_ref"].append(out.ref.com_pos.copy())
+            series["zmp"].append(out.contacts.zmp.copy())
+            series["zmp_ref"].append(out.ref.zmp.copy())
+            series["zmp_des"].append(out.stab.zmp_desired.copy())
+            feet_log.append(out.ref.feet[:, :3].copy())
+        if video_frames is not None and renderer is not None and n_tick % frame_every == 0:
+            renderer.update_scene(data, camera=camera)
+            video_frames.append(renderer.render())
+        if is_fallen(data, robot, out.contacts.non_foot_contact):
+            fell, fall_time = True, ctl.time(data)
+            break
+    wall = time.perf_counter() - wall0
+    end = np.array(data.subtree_com[robot.pelvis_id][:2])
+    sim_time = ctl.time(data)
+    distance = float(np.hypot(*(end - start)))
+    walk_time = min(sim_time, scenario.duration) if scenario.duration > 0 else sim_time
+    ticks_per_20ms = 0.02 / config.control_dt
+    med = float(np.median(tick_times)) if tick_times else 0.0
+    plan = ctl.planner.plan
+    res = WalkResult(
+        distance_m=distance,
+        mean_speed_mps=distance / walk_time if walk_time > 0 else 0.0,
+        fell=fell,
+        fall_time_s=fall_time,
+        duration_s=sim_time,
+        com_rms_m=float(np.sqrt(np.mean(com_err))) if com_err else float("nan"),
+        zmp_rms_m=float(np.sqrt(np.mean(zmp_err))) if zmp_err else float("nan"),
+        zmp_outside_fraction=float(np.mean(outside)) if outside else float("nan"),
+        max_torque_ratio=torque_ratio,
+        steps=plan.first_index + sum(1 for t in plan.t_land if -math.inf < t <= sim_time),
+        controller_us_per_tick=med * 1e6,
+        controller_us_per_20ms=med * 1e6 * ticks_per_20ms,
+        realtime_factor=sim_time / wall if wall > 0 else float("inf"),
+        push_delivered_Ns=delivered,
+        step_adjustments=ctl.adjuster.n_adjustments,
+    )
+    if scenario.record:
+        res.series = {k: np.array(v) for k, v in series.items()}
+        res.series["feet"] = np.array(feet_log)
+    return res
+
+
+def plot_walk(result: WalkResult, path: str) -> None:
+    """ZMP reference vs measured, CoM reference vs measured, and the footprints (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    s = result.series
+    if not s:
+        raise ValueError("plot_walk needs a result recorded with WalkScenario(record=True)")
+    t = s["t"]
+    fig = plt.figure(figsize=(12, 8), constrained_layout=True)
+    gs = fig.add_gridspec(3, 2)
+    for row, (axis, name) in enumerate(((0, "x"), (1, "y"))):
+        ax = fig.add_subplot(gs[row, 0])
+        ax.plot(t, s["zmp_ref"][:, axis], "k-", lw=1.2, label="ZMP reference")
+        ax.plot(t, s["zmp_des"][:, axis], color="tab:orange", lw=0.8, label="ZMP desired")
+        ax.plot(t, s["zmp"][:, axis], color="tab:red", lw=0.6, alpha=0.8, label="ZMP measured")
+        ax.set_ylabel(f"ZMP {name} (m)")
+        ax.grid(alpha=0.3)
+        if row == 0:
+            ax.legend(loc="upper left", fontsize=8)
+        ax2 = fig.add_subplot(gs[row, 1])
+        ax2.plot(t, s["com_ref"][:, axis], "k-", lw=1.2, label="CoM plan (bounded)")
+        ax2.plot(t, s["com"][:, axis], color="tab:blue", lw=0.9, label="CoM measured")
+        ax2.set_ylabel(f"CoM {name} (m)")
+        ax2.grid(alpha=0.3)
+        if row == 0:
+            ax2.legend(loc="upper left", fontsize=8)
+    for ax in fig.axes:
+        ax.set_xlabel("time (s)")
+    ax = fig.add_subplot(gs[2, :])
+    feet = s["feet"]
+    for side, color in ((0, "tab:green"), (1, "tab:purple")):
+        on = feet[:, side, 2] <= 1e-6
+        ax.plot(feet[on, side, 0], feet[on, side, 1], ".", ms=2, color=color)
+    ax.plot(s["com_ref"][:, 0], s["com_ref"][:, 1], "k-", lw=1, label="CoM plan")
+    ax.plot(s["com"][:, 0], s["com"][:, 1], color="tab:blue", lw=0.8, label="CoM measured")
+    ax.plot(s["zmp"][:, 0], s["zmp"][:, 1], color="tab:red", lw=0.4, alpha=0.6, label="ZMP")
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title("footprints (sole centres in stance: left green, right purple)")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.suptitle(
+        f"plan-only walk: {result.distance_m:.2f} m, CoM RMS {100 * result.com_rms_m:.2f} cm, "
+        f"ZMP outside {100 * result.zmp_outside_fraction:.1f} %"
+        + (f", fell at {result.fall_time_s:.1f} s" if result.fell else "")
+    )
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def _video_tools(model: mujoco.MjModel, robot: LoadedRobot, width: int = 640, height: int = 480):
+    renderer = mujoco.Renderer(model, height=height, width=width)
+    cam = mujoco.MjvCamera()
+    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
+    cam.trackbodyid = robot.pelvis_id
+    cam.distance = 2.8
+    cam.elevation = -12.0
+    cam.azimuth = 120.0
+    return renderer, cam
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(prog="python -m lipgym.walk", description=__doc__.split("\n")[0])
+    p.add_argument("--speed", type=float, default=0.25, help="forward speed (m/s)")
+    p.add_argument("--lateral", type=float, default=0.0, help="lateral speed (m/s)")
+    p.add_argument("--yaw-rate", type=float, default=0.0, help="turning rate (rad/s)")
+    p.add_argument("--duration", type=float, default=10.0, help="walking time (s)")
+    p.add_argument("--stand", type=float, default=2.0, help="standing time after the stop (s)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--push-impulse", type=float, default=0.0, help="pelvis push (N·s)")
+    p.add_argument("--push-dir", choices=sorted(PUSH_DIRS), default="x")
+    p.add_argument("--push-time", type=float, default=3.0, help="push start (s of walking)")
+    p.add_argument("--no-step-adjust", action="store_true", help="disable step adjustment")
+    p.add_argument("--step-adjust", action="store_true", help="enable step adjustment")
+    p.add_argument("--json", help="write the metrics to this JSON file")
+    p.add_argument("--video", help="write an mp4 (offscreen; MUJOCO_GL=egl)")
+    p.add_argument("--plot", help="write a PNG of ZMP/CoM tracking and the footprints")
+    args = p.parse_args(argv)
+    step_adjust = False if args.no_step_adjust else (True if args.step_adjust else None)
+    scenario = WalkScenario(
+        speed=args.speed,
+        lateral=args.lateral,
+        yaw_rate=args.yaw_rate,
+        duration=args.duration,
+        stand=args.stand,
+        seed=args.seed,
+        push_impulse=args.push_impulse,
+        push_dir=args.push_dir,
+        push_time=args.push_time,
+        step_adjust=step_adjust,
+        record=bool(args.plot),
+    )
+    robot = load_model(G1)
+    frames: list | None = None
+    renderer = cam = None
+    if args.video:
+        frames = []
+        renderer, cam = _video_tools(robot.model, robot)
+    result = simulate_walk(scenario, robot, video_frames=frames, renderer=renderer, camera=cam)
+    metrics = result.metrics()
+    for k, v in metrics.items():
+        print(f"{k:>24}: {v:.4g}" if isinstance(v, float) else f"{k:>24}: {v}")
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(metrics, fh, indent=2)
+    if args.plot:
+        plot_walk(result, args.plot)
+    if args.video and frames:
+        import imageio.v3 as iio
+
+        iio.imwrite(args.video, np.stack(frames), fps=30, codec="libx264")
+    return metrics
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
