@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+_ONLY = (np.array([True, False]), np.array([False, True]))
+
 __all__ = [
     "Stabilizer",
     "StabilizerConfig",
@@ -265,68 +267,94 @@ class Stabilizer:
                 ankle_offsets=np.zeros((2, 2)),
                 hip_offsets=np.zeros((2, 2)),
             )
-        centres = np.asarray(sole_centres, dtype=float)[:, :2]
-        dcm = com[:2] + com_vel[:2] / omega
-        zmp_d = zmp_ref + (1.0 + cfg.dcm_gain / omega) * (dcm - dcm_ref)
+        # Plain floats below: this runs every control tick and numpy is slow on 2-vectors.
+        contact = (bool(contact_plan[0]), bool(contact_plan[1]))
+        cen = [(float(sole_centres[i][0]), float(sole_centres[i][1])) for i in (0, 1)]
+        yaws = (float(foot_yaws[0]), float(foot_yaws[1]))
+        fz = (float(foot_fz[0]), float(foot_fz[1]))
+        gain = 1.0 + cfg.dcm_gain / omega
+        zd = [
+            float(zmp_ref[k])
+            + gain * (float(com[k]) + float(com_vel[k]) / omega - float(dcm_ref[k]))
+            for k in (0, 1)
+        ]
+        centres = np.array(cen)
         zmp_d = clip_to_support(
-            zmp_d, centres, foot_yaws, self.half_size, contact_plan, cfg.support_margin
+            np.array(zd), centres, foot_yaws, self.half_size, contact_plan, cfg.support_margin
         )
+        zx, zy = float(zmp_d[0]), float(zmp_d[1])
         # 2. distribution
-        cop = centres.copy()
-        if contact_plan[0] and contact_plan[1]:
-            d = centres[0] - centres[1]
-            den = float(d @ d)
-            alpha = 0.5 if den < 1e-12 else min(max(float((zmp_d - centres[1]) @ d) / den, 0), 1)
-            resid = zmp_d - (alpha * centres[0] + (1 - alpha) * centres[1])
+        cop = [list(cen[0]), list(cen[1])]
+        if contact[0] and contact[1]:
+            dx, dy = cen[0][0] - cen[1][0], cen[0][1] - cen[1][1]
+            den = dx * dx + dy * dy
+            alpha = 0.5
+            if den > 1e-12:
+                alpha = min(max(((zx - cen[1][0]) * dx + (zy - cen[1][1]) * dy) / den, 0.0), 1.0)
+            rx = zx - (alpha * cen[0][0] + (1 - alpha) * cen[1][0])
+            ry = zy - (alpha * cen[0][1] + (1 - alpha) * cen[1][1])
             for i in (0, 1):
-                one = np.array([True, False]) if i == 0 else np.array([False, True])
-                cop[i] = clip_to_support(
-                    centres[i] + resid, centres, foot_yaws, self.half_size, one, cfg.support_margin
+                one = _ONLY[i]
+                p = clip_to_support(
+                    (cen[i][0] + rx, cen[i][1] + ry),
+                    centres,
+                    foot_yaws,
+                    self.half_size,
+                    one,
+                    cfg.support_margin,
                 )
+                cop[i] = [float(p[0]), float(p[1])]
         else:
-            alpha = 1.0 if contact_plan[0] else 0.0
-            i = 0 if contact_plan[0] else 1
-            cop[i] = zmp_d
+            alpha = 1.0 if contact[0] else 0.0
+            cop[0 if contact[0] else 1] = [zx, zy]
         # 3. foot damping on ankle pitch and roll, torques about the sole centre
+        lim = cfg.foot_damping_limit
         for i in (0, 1):
-            c, s = math.cos(foot_yaws[i]), math.sin(foot_yaws[i])
-            x_axis, y_axis = np.array([c, s, 0.0]), np.array([-s, c, 0.0])
-            if foot_fz[i] >= cfg.foot_damping_min_load:
-                rx, ry = cop[i, 0] - centres[i, 0], cop[i, 1] - centres[i, 1]
-                fx, fy, fz = foot_force[i]
-                # τ_des = r × f with r = (rx, ry, 0) from the sole centre to the desired CoP
-                err = foot_torque[i] - np.array([ry * fz, -rx * fz, rx * fy - ry * fx])
-                rate = np.array([err @ y_axis, err @ x_axis]) / cfg.foot_damping
-                rate -= st.ankle[i] / cfg.foot_damping_leak
+            a_p, a_r = float(st.ankle[i, 0]), float(st.ankle[i, 1])
+            if fz[i] >= cfg.foot_damping_min_load:
+                c, s = math.cos(yaws[i]), math.sin(yaws[i])
+                rx, ry = cop[i][0] - cen[i][0], cop[i][1] - cen[i][1]
+                fzz = float(foot_force[i][2])
+                tx, ty = float(foot_torque[i][0]), float(foot_torque[i][1])
+                # error of the measured torque against τ_des = r × f, r = (rx, ry, 0)
+                ex, ey = tx - ry * fzz, ty + rx * fzz
+                rate_p = (-s * ex + c * ey) / cfg.foot_damping - a_p / cfg.foot_damping_leak
+                rate_r = (c * ex + s * ey) / cfg.foot_damping - a_r / cfg.foot_damping_leak
             else:
-                rate = -st.ankle[i] / cfg.foot_damping_unloaded_leak
-            st.ankle[i] = np.clip(
-                st.ankle[i] + dt * rate, -cfg.foot_damping_limit, cfg.foot_damping_limit
-            )
+                rate_p = -a_p / cfg.foot_damping_unloaded_leak
+                rate_r = -a_r / cfg.foot_damping_unloaded_leak
+            st.ankle[i, 0] = min(max(a_p + dt * rate_p, -lim), lim)
+            st.ankle[i, 1] = min(max(a_r + dt * rate_r, -lim), lim)
         # 4. foot force difference (double support only)
-        total = float(foot_fz[0] + foot_fz[1])
+        total = fz[0] + fz[1]
         dz_rate = -st.dz / cfg.force_diff_leak
-        if contact_plan[0] and contact_plan[1]:
+        if contact[0] and contact[1]:
             df_des = (2 * alpha - 1) * total
-            dz_rate += cfg.force_diff_gain * (float(foot_fz[0] - foot_fz[1]) - df_des)
-        st.dz = float(np.clip(st.dz + dt * dz_rate, -cfg.force_diff_limit, cfg.force_diff_limit))
+            dz_rate += cfg.force_diff_gain * ((fz[0] - fz[1]) - df_des)
+        lim = cfg.force_diff_limit
+        st.dz = min(max(st.dz + dt * dz_rate, -lim), lim)
         # 5. CoM admittance
-        if np.all(np.isfinite(zmp_measured)):
-            rate2 = cfg.com_admittance * (zmp_measured - zmp_d)
-        else:
-            rate2 = np.zeros(2)
-        rate2 = rate2 - st.com_offset / cfg.com_admittance_leak
+        mx, my = float(zmp_measured[0]), float(zmp_measured[1])
+        ok = math.isfinite(mx) and math.isfinite(my)
         lim = cfg.com_admittance_limit
-        st.com_offset = np.clip(st.com_offset + dt * rate2, -lim, lim)
+        for k, (zm, zdk) in enumerate(((mx, zx), (my, zy))):
+            off = float(st.com_offset[k])
+            rate = (cfg.com_admittance * (zm - zdk) if ok else 0.0) - off / cfg.com_admittance_leak
+            st.com_offset[k] = min(max(off + dt * rate, -lim), lim)
         # 6. pelvis attitude feedback at the stance hip(s), by measured load share
-        share = np.asarray(foot_fz, dtype=float) / total if total > 1.0 else np.full(2, 0.5)
-        corr = cfg.attitude_gain * np.asarray(pelvis_tilt) + cfg.attitude_damping * np.asarray(
-            pelvis_tilt_rate
-        )  # (roll, pitch)
-        hip = np.outer(share, [corr[1], corr[0]])  # (pitch, roll) per hip
+        share = (fz[0] / total, fz[1] / total) if total > 1.0 else (0.5, 0.5)
+        c_roll = cfg.attitude_gain * float(pelvis_tilt[0]) + cfg.attitude_damping * float(
+            pelvis_tilt_rate[0]
+        )
+        c_pitch = cfg.attitude_gain * float(pelvis_tilt[1]) + cfg.attitude_damping * float(
+            pelvis_tilt_rate[1]
+        )
+        hip = np.array(
+            [[share[0] * c_pitch, share[0] * c_roll], [share[1] * c_pitch, share[1] * c_roll]]
+        )
         return StabilizerOutput(
-            zmp_desired=zmp_d,
-            cop_desired=cop,
+            zmp_desired=np.array([zx, zy]),
+            cop_desired=np.array(cop),
             force_ratio=alpha,
             com_offset=st.com_offset.copy(),
             foot_dz=np.array([0.5 * st.dz, -0.5 * st.dz]),
