@@ -27,7 +27,7 @@ from lipgym.control.stabilizer import clip_to_support
 from lipgym.gait import Command
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
 
-__all__ = ["WalkResult", "WalkScenario", "main", "simulate_walk"]
+__all__ = ["WalkResult", "WalkScenario", "main", "path_length", "simulate_walk"]
 
 PUSH_DIRS = {"x": (1.0, 0.0), "-x": (-1.0, 0.0), "y": (0.0, 1.0), "-y": (0.0, -1.0)}
 
@@ -79,7 +79,25 @@ class WalkScenario:
 
 @dataclass
 class WalkResult:
-    """Metrics of a run (SI units) and, if recorded, its time series."""
+    """Metrics of a run (SI units) and, if recorded, its time series.
+
+    Attributes:
+        distance_m: path length of the measured CoM, sway averaged out over one stride.
+        mean_speed_mps: ``distance_m`` over the walking time (before the stop).
+        fell, fall_time_s: a fall (pelvis < 0.45 m, tilt > 0.7 rad or a non-foot body on the
+            floor) and its time (s of walking), or None.
+        duration_s: simulated time from the start of walking to the end or the fall (s).
+        com_rms_m: RMS of the horizontal distance of the measured CoM from the plan.
+        zmp_rms_m: RMS of the measured ZMP (contact CoP) from the plan's ZMP reference.
+        zmp_outside_fraction: share of ticks with the measured ZMP more than 1 mm outside the
+            support polygon of the loaded feet.
+        max_torque_ratio: the largest |leg joint torque| / its limit over the run.
+        steps: footsteps landed.
+        controller_us_per_tick, controller_us_per_20ms: median controller wall time.
+        realtime_factor: simulated time / wall time of the whole loop.
+        push_delivered_Ns: impulse actually applied at the pelvis (N·s).
+        step_adjustments: how many touchdowns moved the next footstep.
+    """
 
     distance_m: float
     mean_speed_mps: float
@@ -103,6 +121,18 @@ class WalkResult:
         out = dataclasses.asdict(self)
         out.pop("series")
         return out
+
+
+def path_length(points: NDArray[np.float64], window: int) -> float:
+    """Length (m) of a planar path after a moving average over ``window`` samples (one stride:
+    it removes the lateral sway of walking, so turning on the spot is not counted as distance)."""
+    if len(points) < 2:
+        return 0.0
+    w = max(1, min(int(window), len(points)))
+    kernel = np.ones(w) / w
+    smooth = np.column_stack([np.convolve(points[:, k], kernel, mode="valid") for k in (0, 1)])
+    smooth = np.vstack([points[:1], smooth, points[-1:]])  # keep the true start and end
+    return float(np.sum(np.hypot(*np.diff(smooth, axis=0).T)))
 
 
 def is_fallen(data: mujoco.MjData, robot: LoadedRobot, non_foot_contact: bool) -> bool:
@@ -162,7 +192,7 @@ def simulate_walk(
         mujoco.mj_step(model, data)
     ctl = AnalyticalController(robot, config)
     ctl.reset(data, Command(scenario.speed, scenario.lateral, scenario.yaw_rate))
-    start = np.array(data.subtree_com[robot.pelvis_id][:2])
+    start = np.array(data.subtree_com[robot.pelvis_id][:2])  # for a run too short to smooth
     dt_phys = model.opt.timestep
     push_force = np.zeros(6)
     dx, dy = PUSH_DIRS[scenario.push_dir]
@@ -175,6 +205,7 @@ def simulate_walk(
     leg_dofs = robot.leg_dof_adr
     series: dict[str, list] = {k: [] for k in ("t", "com", "com_ref", "zmp", "zmp_ref", "zmp_des")}
     feet_log: list = []
+    com_path: list = []
     fell, fall_time, stopped = False, None, False
     tick_times: list[float] = []
     total = scenario.duration + scenario.stand
@@ -199,6 +230,7 @@ def simulate_walk(
             mujoco.mj_step(model, data)
         n_tick += 1
         com_err.append(np.sum((out.com[:2] - out.ref.com_pos) ** 2))
+        com_path.append(out.com[:2].copy())
         if np.all(np.isfinite(out.contacts.zmp)):
             zmp_err.append(np.sum((out.contacts.zmp - out.ref.zmp) ** 2))
         o = _zmp_outside(out, robot, data)
@@ -224,7 +256,11 @@ def simulate_walk(
     wall = time.perf_counter() - wall0
     end = np.array(data.subtree_com[robot.pelvis_id][:2])
     sim_time = ctl.time(data)
-    distance = float(np.hypot(*(end - start)))
+    distance = path_length(
+        np.array(com_path), round(2 * config.gait.step_duration / config.control_dt)
+    )
+    if not com_path:
+        distance = float(np.hypot(*(end - start)))
     walk_time = min(sim_time, scenario.duration) if scenario.duration > 0 else sim_time
     ticks_per_20ms = 0.02 / config.control_dt
     med = float(np.median(tick_times)) if tick_times else 0.0
