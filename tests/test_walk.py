@@ -1,0 +1,111 @@
+"""The plan-only controller really walks the G1 in MuJoCo (short runs), and the walk CLI."""
+
+from __future__ import annotations
+
+import json
+
+import mujoco
+import numpy as np
+import pytest
+
+from lipgym.control import AnalyticalController, com_state
+from lipgym.gait import Command
+from lipgym.robots import G1, load_model, reset_to_crouch
+from lipgym.walk import WalkScenario, main, path_length, simulate_walk
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_model(G1)
+
+
+def test_walks_5_s_without_falling(robot):
+    res = simulate_walk(WalkScenario(speed=0.25, duration=5.0, stand=0.5, seed=3), robot)
+    assert not res.fell
+    assert res.steps >= 5
+    assert res.distance_m > 0.8  # ≈ 0.25 m/s over the ~4 s after the start transfer
+    assert res.com_rms_m < 0.03
+    assert res.zmp_outside_fraction < 0.05
+    assert res.max_torque_ratio < 1.0
+
+
+def test_start_and_stop_to_standing(robot):
+    model = robot.model
+    data = mujoco.MjData(model)
+    reset_to_crouch(model, data, robot)
+    data.ctrl[:] = robot.crouch_ctrl
+    for _ in range(150):
+        mujoco.mj_step(model, data)
+    ctl = AnalyticalController(robot)
+    ctl.reset(data, Command(0.2))
+    ref0 = ctl.planner.reference(0.0)
+    com0, vel0 = com_state(model, data, robot)
+    # the plan starts exactly at the measured CoM state (eq. 18 and the boundedness constraint)
+    np.testing.assert_allclose(ref0.com_pos, com0[:2], atol=1e-12)
+    np.testing.assert_allclose(ref0.com_vel, vel0[:2], atol=1e-9)
+    stopped = False
+    while ctl.time(data) < 6.0:
+        if not stopped and ctl.time(data) >= 3.0:
+            ctl.stop(data)
+            stopped = True
+        out = ctl.step(data)
+        assert np.all(np.isfinite(out.ctrl))
+        data.ctrl[:] = out.ctrl
+        for _ in range(ctl.substeps):
+            mujoco.mj_step(model, data)
+    ref = ctl.planner.reference(ctl.time(data))
+    assert ref.phase == "stand"
+    com = data.subtree_com[robot.pelvis_id]
+    mid = ref.feet[:, :2].mean(axis=0)
+    assert np.hypot(*(com[:2] - mid)) < 0.03  # standing between the feet
+    assert np.linalg.norm(data.qvel[:3]) < 0.05  # at rest
+    d = ref.feet[0, :2] - ref.feet[1, :2]
+    yaw = ref.feet[0, 3]
+    assert abs(np.cos(yaw) * d[0] + np.sin(yaw) * d[1]) < 1e-9  # side by side: no fore-aft gap
+
+
+def test_cli_writes_metrics_and_plot(tmp_path):
+    out = tmp_path / "m.json"
+    png = tmp_path / "walk.png"
+    main(
+        [
+            "--speed",
+            "0.2",
+            "--duration",
+            "2",
+            "--stand",
+            "0.5",
+            "--json",
+            str(out),
+            "--plot",
+            str(png),
+        ]
+    )
+    metrics = json.loads(out.read_text())
+    for key in (
+        "distance_m",
+        "mean_speed_mps",
+        "fell",
+        "fall_time_s",
+        "duration_s",
+        "com_rms_m",
+        "zmp_rms_m",
+        "zmp_outside_fraction",
+        "max_torque_ratio",
+    ):
+        assert key in metrics
+    assert metrics["fell"] is False and metrics["fall_time_s"] is None
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_path_length_ignores_sway():
+    t = np.linspace(0, 10, 1001)
+    pts = np.column_stack([0.25 * t, 0.05 * np.sin(2 * np.pi * t / 1.6)])
+    assert path_length(pts, 160) == pytest.approx(2.5, rel=0.03)
+
+
+def test_bad_scenario():
+    with pytest.raises(ValueError, match="push_dir"):
+        WalkScenario(push_dir="z")
+    with pytest.raises(ValueError, match="push_impulse"):
+        WalkScenario(push_impulse=-1.0)
