@@ -25,6 +25,7 @@ from lipgym.control import AnalyticalController, ControllerConfig
 from lipgym.control.controller import pelvis_tilt
 from lipgym.control.stabilizer import clip_to_support
 from lipgym.gait import Command
+from lipgym.render import TrackingRenderer
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
 
 __all__ = ["WalkResult", "WalkScenario", "main", "path_length", "simulate_walk"]
@@ -169,11 +170,13 @@ def simulate_walk(
     robot: LoadedRobot | None = None,
     config: ControllerConfig | None = None,
     video_frames: list | None = None,
-    renderer=None,
-    camera=None,
+    renderer: TrackingRenderer | None = None,
     fps: int = 30,
 ) -> WalkResult:
-    """Run one scenario with the plan-only controller; returns its metrics."""
+    """Run one scenario with the plan-only controller; returns its metrics.
+
+    ``video_frames`` (a list) collects RGB frames from ``renderer`` at ``fps``.
+    """
     import time
 
     robot = load_model(G1) if robot is None else robot
@@ -248,8 +251,7 @@ def simulate_walk(
             series["zmp_des"].append(out.stab.zmp_desired.copy())
             feet_log.append(out.ref.feet[:, :3].copy())
         if video_frames is not None and renderer is not None and n_tick % frame_every == 0:
-            renderer.update_scene(data, camera=camera)
-            video_frames.append(renderer.render())
+            video_frames.append(renderer.render(data))
         if is_fallen(data, robot, out.contacts.non_foot_contact):
             fell, fall_time = True, ctl.time(data)
             break
@@ -342,17 +344,6 @@ def plot_walk(result: WalkResult, path: str) -> None:
     plt.close(fig)
 
 
-def _video_tools(model: mujoco.MjModel, robot: LoadedRobot, width: int = 640, height: int = 480):
-    renderer = mujoco.Renderer(model, height=height, width=width)
-    cam = mujoco.MjvCamera()
-    cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
-    cam.trackbodyid = robot.pelvis_id
-    cam.distance = 2.8
-    cam.elevation = -12.0
-    cam.azimuth = 120.0
-    return renderer, cam
-
-
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(prog="python -m lipgym.walk", description=__doc__.split("\n")[0])
     p.add_argument("--speed", type=float, default=0.25, help="forward speed (m/s)")
@@ -386,11 +377,11 @@ def main(argv: list[str] | None = None) -> dict:
     )
     robot = load_model(G1)
     frames: list | None = None
-    renderer = cam = None
+    renderer = None
     if args.video:
         frames = []
-        renderer, cam = _video_tools(robot.model, robot)
-    result = simulate_walk(scenario, robot, video_frames=frames, renderer=renderer, camera=cam)
+        renderer = TrackingRenderer(robot)
+    result = simulate_walk(scenario, robot, video_frames=frames, renderer=renderer)
     metrics = result.metrics()
     for k, v in metrics.items():
         print(f"{k:>24}: {v:.4g}" if isinstance(v, float) else f"{k:>24}: {v}")

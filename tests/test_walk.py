@@ -109,3 +109,11 @@ def test_bad_scenario():
         WalkScenario(push_dir="z")
     with pytest.raises(ValueError, match="push_impulse"):
         WalkScenario(push_impulse=-1.0)
+
+
+def test_cli_video(tmp_path, monkeypatch):
+    monkeypatch.setenv("MUJOCO_GL", "egl")
+    mp4 = tmp_path / "walk.mp4"
+    main(["--speed", "0.2", "--duration", "0.5", "--stand", "0.0", "--video", str(mp4)])
+    data = mp4.read_bytes()
+    assert len(data) > 1000 and data[4:8] == b"ftyp"  # an mp4 container

@@ -1,0 +1,409 @@
+"""Push-recovery benchmark of the plan-only walking controller (``lipgym.walk.simulate_walk``).
+
+Run ``python benchmarks/bench_push.py [--trials 20] [--quick] [--json curves.json]``.
+
+Protocol. The G1 walks at 0.25 m/s on flat ground (default :class:`~lipgym.gait.GaitConfig`:
+0.8 s start, then 0.6 s single + 0.2 s double support per step). A constant horizontal force at
+the pelvis, lasting 0.1 s, is applied once during a single support. The trials are fixed per trial
+index ``i`` (every impulse level and every direction uses the same ones):
+
+- step ``4 + i mod 4`` (steps 4–7: two with the left foot in stance, two with the right, so the
+  lateral directions see as many pushes outward over the stance foot as toward the swing side);
+- push start at ``10 % … 50 %`` into that step's single support (``⌈trials/4⌉`` phases evenly
+  spaced, phase ``i // 4``);
+- seed ``i`` (the initial joint perturbation of :class:`~lipgym.walk.WalkScenario`).
+
+A trial survives if the robot has not fallen (``WalkResult.fell``: pelvis below 0.45 m, tilt above
+0.7 rad or a non-foot contact) 3 s after the push started: ``duration = push_time + 3``,
+``stand = 0`` (the run ends walking). Directions: ``x`` forward, ``-x`` backward, ``y`` left,
+``-y`` right (world frame = initial heading). "sagittal" is the weaker of ``x``/``-x``,
+"lateral" the weaker of ``y``/``-y``.
+
+``impulse_at_50`` finds the impulse (N·s) where survival crosses 50 %: it brackets by doubling
+(or halving) from ``start`` and then bisects until the bracket is ``tol`` wide; the reported
+value interpolates survival linearly between the bracket ends (the highest level measured with
+≥ 50 % survival below the lowest level with < 50 %). Every level measured is kept (the survival
+curve), with the impulse that ``simulate_walk`` actually delivered (``push_delivered_Ns``). All of
+it is deterministic: MuJoCo is deterministic and nothing here is random.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import platform
+import sys
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass, field
+
+from lipgym.control import ControllerConfig
+from lipgym.gait import Command, GaitConfig, GaitPlanner
+from lipgym.robots import G1, LoadedRobot, load_model
+from lipgym.walk import WalkScenario, simulate_walk
+
+SPEED = 0.25  # walking speed (m/s)
+PUSH_DURATION = 0.1  # s
+SURVIVE_AFTER = 3.0  # s after the push start
+STEPS = (4, 5, 6, 7)  # steps (1 = the first swing) whose single support is pushed
+PHASES = (0.10, 0.50)  # push start, fraction of the single support
+DIRECTIONS = ("x", "-x", "y", "-y")
+GROUPS = {"sagittal": ("x", "-x"), "lateral": ("y", "-y")}
+
+__all__ = [
+    "Level",
+    "Search",
+    "Trial",
+    "TrialResult",
+    "impulse_at_50",
+    "main",
+    "make_trials",
+    "run_trial",
+    "survival",
+]
+
+
+@dataclass(frozen=True)
+class Trial:
+    """One pushed walk: which step, when in its single support, which seed.
+
+    Attributes:
+        index: trial index.
+        seed: ``WalkScenario.seed``.
+        step: pushed step (1 = the first swing, the left foot at 0.8–1.4 s).
+        phase: push start as a fraction of that step's single support.
+        push_time: push start (s of walking, the plan's time).
+        stance: ``"left"`` or ``"right"``, the stance foot during the push.
+    """
+
+    index: int
+    seed: int
+    step: int
+    phase: float
+    push_time: float
+    stance: str
+
+
+@dataclass(frozen=True)
+class TrialResult:
+    """Outcome of one trial at one impulse."""
+
+    trial: int
+    survived: bool
+    fall_time_s: float | None  # plan time of the fall (s), None if it survived
+    delivered_Ns: float
+    step_adjustments: int
+
+
+@dataclass
+class Level:
+    """Survival at one impulse over all trials."""
+
+    impulse_Ns: float
+    survival: float
+    survived: int
+    trials: int
+    delivered_min_Ns: float
+    delivered_max_Ns: float
+    results: list[TrialResult] = field(default_factory=list)
+
+
+@dataclass
+class Search:
+    """Result of :func:`impulse_at_50` for one direction and step-adjustment setting."""
+
+    direction: str
+    step_adjust: bool
+    impulse_50_Ns: float  # interpolated crossing (nan if never bracketed)
+    bracket: tuple[float, float]  # (≥ 50 % survival, < 50 % survival) impulses (N·s)
+    curve: list[Level]  # every level measured, sorted by impulse
+    wall_s: float
+
+    def table_row(self) -> dict:
+        return {
+            "direction": self.direction,
+            "step_adjust": self.step_adjust,
+            "impulse_50_Ns": self.impulse_50_Ns,
+            "bracket": list(self.bracket),
+            "wall_s": self.wall_s,
+        }
+
+
+def single_supports(n_steps: int, speed: float = SPEED, gait: GaitConfig | None = None):
+    """``[(t_lift, t_land, stance side)]`` of steps 1..n_steps of the default walking plan."""
+    gait = GaitConfig() if gait is None else gait
+    w = 0.5 * gait.step_width
+    planner = GaitPlanner(
+        gait, [0.0, w, 0.0], [0.0, -w, 0.0], [0.0, 0.0], [0.0, 0.0], command=Command(speed)
+    )
+    plan = planner.plan
+    lifted = list(range(2, len(plan.placements) - 1))  # the walking steps (the last is a stop)
+    if len(lifted) < n_steps:
+        raise ValueError(f"the plan holds {len(lifted)} steps, {n_steps} asked")
+    out = []
+    for i in lifted[:n_steps]:
+        swing = plan.placements[i].side
+        out.append((plan.t_lift[i], plan.t_land[i], "right" if swing == 0 else "left"))
+    return out
+
+
+def make_trials(n: int = 20, speed: float = SPEED, gait: GaitConfig | None = None) -> list[Trial]:
+    """The ``n`` fixed trials (see the module docstring)."""
+    if n < 1:
+        raise ValueError(f"need at least one trial, got {n}")
+    supports = single_supports(max(STEPS), speed, gait)
+    n_phase = math.ceil(n / len(STEPS))
+    out = []
+    for i in range(n):
+        step = STEPS[i % len(STEPS)]
+        j = i // len(STEPS)
+        frac = PHASES[0] + (PHASES[1] - PHASES[0]) * (j / (n_phase - 1) if n_phase > 1 else 0.0)
+        t_lift, t_land, stance = supports[step - 1]
+        push_time = round(t_lift + frac * (t_land - t_lift), 6)
+        out.append(Trial(i, i, step, round(frac, 4), push_time, stance))
+    return out
+
+
+def run_trial(
+    trial: Trial,
+    direction: str,
+    impulse: float,
+    step_adjust: bool,
+    robot: LoadedRobot,
+    config: ControllerConfig | None = None,
+    speed: float = SPEED,
+) -> TrialResult:
+    """Simulate one trial; survived = not fallen ``SURVIVE_AFTER`` s after the push start."""
+    scenario = WalkScenario(
+        speed=speed,
+        duration=trial.push_time + SURVIVE_AFTER,
+        stand=0.0,
+        seed=trial.seed,
+        push_impulse=float(impulse),
+        push_dir=direction,
+        push_time=trial.push_time,
+        push_duration=PUSH_DURATION,
+        step_adjust=step_adjust,
+    )
+    res = simulate_walk(scenario, robot, config)
+    return TrialResult(
+        trial=trial.index,
+        survived=not res.fell,
+        fall_time_s=res.fall_time_s,
+        delivered_Ns=res.push_delivered_Ns,
+        step_adjustments=res.step_adjustments,
+    )
+
+
+def survival(
+    direction: str,
+    impulse: float,
+    step_adjust: bool,
+    trials: Sequence[Trial],
+    robot: LoadedRobot,
+    config: ControllerConfig | None = None,
+    speed: float = SPEED,
+) -> Level:
+    """Survival fraction at ``impulse`` (N·s) over ``trials``."""
+    results = [
+        run_trial(tr, direction, impulse, step_adjust, robot, config, speed) for tr in trials
+    ]
+    ok = sum(r.survived for r in results)
+    delivered = [r.delivered_Ns for r in results]
+    return Level(
+        impulse_Ns=float(impulse),
+        survival=ok / len(results),
+        survived=ok,
+        trials=len(results),
+        delivered_min_Ns=min(delivered),
+        delivered_max_Ns=max(delivered),
+        results=results,
+    )
+
+
+def impulse_at_50(
+    direction: str,
+    step_adjust: bool,
+    trials: int | Sequence[Trial] = 20,
+    robot: LoadedRobot | None = None,
+    config: ControllerConfig | None = None,
+    speed: float = SPEED,
+    start: float = 4.0,
+    tol: float = 0.25,
+    lo_limit: float = 0.25,
+    hi_limit: float = 64.0,
+    log: Callable[[str], None] | None = None,
+) -> Search:
+    """Impulse (N·s) at which survival falls to 50 %: bracket by doubling/halving, then bisect.
+
+    Returns the interpolated crossing, the bracket and every level measured (the curve). If
+    survival is still ≥ 50 % at ``hi_limit`` (or < 50 % at ``lo_limit``) the bracket is open on
+    that side and the value is ``nan``.
+    """
+    robot = load_model(G1) if robot is None else robot
+    trial_list = make_trials(trials, speed) if isinstance(trials, int) else list(trials)
+    wall0 = time.perf_counter()
+    levels: dict[float, Level] = {}
+
+    def measure(j: float) -> Level:
+        j = round(float(j), 6)
+        if j not in levels:
+            lv = survival(direction, j, step_adjust, trial_list, robot, config, speed)
+            levels[j] = lv
+            if log:
+                log(
+                    f"  {direction:>2} step_adjust={step_adjust!s:5} {j:7.3f} N·s: "
+                    f"{lv.survived}/{lv.trials} survive"
+                )
+        return levels[j]
+
+    lo, hi = math.nan, math.nan  # lo: ≥ 50 % survival, hi: < 50 %
+    j = start
+    if measure(j).survival >= 0.5:
+        lo = j
+        while j < hi_limit:
+            j = min(2 * j, hi_limit)
+            if measure(j).survival < 0.5:
+                hi = j
+                break
+            lo = j
+    else:
+        hi = j
+        while j > lo_limit:
+            j = max(0.5 * j, lo_limit)
+            if measure(j).survival >= 0.5:
+                lo = j
+                break
+            hi = j
+    if math.isfinite(lo) and math.isfinite(hi):
+        while hi - lo > tol + 1e-9:
+            mid = 0.5 * (lo + hi)
+            if measure(mid).survival >= 0.5:
+                lo = mid
+            else:
+                hi = mid
+        s_lo, s_hi = levels[round(lo, 6)].survival, levels[round(hi, 6)].survival
+        w = (s_lo - 0.5) / (s_lo - s_hi) if s_lo > s_hi else 0.5
+        value = lo + w * (hi - lo)
+    else:
+        value = math.nan
+    return Search(
+        direction=direction,
+        step_adjust=step_adjust,
+        impulse_50_Ns=value,
+        bracket=(lo, hi),
+        curve=[levels[k] for k in sorted(levels)],
+        wall_s=time.perf_counter() - wall0,
+    )
+
+
+def unpushed_check(
+    step_adjust: bool,
+    trials: Sequence[Trial],
+    robot: LoadedRobot,
+    config: ControllerConfig | None = None,
+    speed: float = SPEED,
+) -> Level:
+    """The trials with no push (each walks ``push_time + 3`` s): all should survive."""
+    return survival("x", 0.0, step_adjust, trials, robot, config, speed)
+
+
+def format_table(searches: Sequence[Search], n_trials: int, speed: float) -> str:
+    """Direction × step adjustment → impulse at 50 % survival, plus the sagittal/lateral rows."""
+    by = {(s.direction, s.step_adjust): s for s in searches}
+    settings = sorted({s.step_adjust for s in searches})
+    names = {False: "step adjust off", True: "step adjust on"}
+
+    def cell(s: Search | None) -> str:
+        if s is None:
+            return "—"
+        lo, hi = s.bracket
+        if math.isfinite(s.impulse_50_Ns):
+            return f"{s.impulse_50_Ns:5.2f} [{lo:g}, {hi:g}]"
+        return f"n/a [{lo:g}, {hi:g}]"
+
+    head = f"{'direction':<22}" + "".join(f"{names[k]:>26}" for k in settings)
+    lines = [
+        f"impulse (N·s) at 50 % survival, {n_trials} trials, {speed:g} m/s, "
+        f"push {PUSH_DURATION:g} s at the pelvis, survive {SURVIVE_AFTER:g} s",
+        "value [highest ≥50 % level, lowest <50 % level]",
+        head,
+        "-" * len(head),
+    ]
+    labels = {"x": "x (forward)", "-x": "-x (backward)", "y": "y (left)", "-y": "-y (right)"}
+    for d in DIRECTIONS:
+        if not any((d, k) in by for k in settings):
+            continue
+        lines.append(f"{labels[d]:<22}" + "".join(f"{cell(by.get((d, k))):>26}" for k in settings))
+    for group, dirs in GROUPS.items():
+        row = f"{group + ' (weaker)':<22}"
+        for k in settings:
+            vals = [by[(d, k)].impulse_50_Ns for d in dirs if (d, k) in by]
+            row += f"{min(vals):>26.2f}" if vals and len(vals) == len(dirs) else f"{'—':>26}"
+        lines.append(row)
+    return "\n".join(lines)
+
+
+def main(argv: Sequence[str] | None = None) -> list[Search]:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--trials", type=int, default=None, help="trials per level (default 20)")
+    p.add_argument("--quick", action="store_true", help="8 trials, bisect to 0.5 N·s")
+    p.add_argument("--speed", type=float, default=SPEED, help="walking speed (m/s)")
+    p.add_argument("--directions", nargs="+", choices=DIRECTIONS, default=list(DIRECTIONS))
+    p.add_argument(
+        "--step-adjust", choices=("both", "on", "off"), default="both", help="settings to run"
+    )
+    p.add_argument("--tol", type=float, default=None, help="bisection tolerance (N·s)")
+    p.add_argument("--json", help="write the curves to this JSON file")
+    p.add_argument("--quiet", action="store_true", help="no per-level progress lines")
+    args = p.parse_args(argv)
+    n = args.trials if args.trials is not None else (8 if args.quick else 20)
+    tol = args.tol if args.tol is not None else (0.5 if args.quick else 0.25)
+    settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.step_adjust]
+    log = None if args.quiet else (lambda s: print(s, flush=True))
+    robot = load_model(G1)
+    trials = make_trials(n, args.speed)
+    wall0 = time.perf_counter()
+    unpushed = {}
+    for sa in settings:
+        lv = unpushed_check(sa, trials, robot, speed=args.speed)
+        unpushed[sa] = lv
+        if log:
+            log(f"no push, step_adjust={sa}: {lv.survived}/{lv.trials} survive")
+    searches = []
+    for d in args.directions:
+        for sa in settings:
+            searches.append(impulse_at_50(d, sa, trials, robot, speed=args.speed, tol=tol, log=log))
+    wall = time.perf_counter() - wall0
+    print()
+    print(format_table(searches, n, args.speed))
+    delivered = [
+        (r.delivered_Ns, lv.impulse_Ns) for s in searches for lv in s.curve for r in lv.results
+    ]
+    worst = max((abs(a - b) for a, b in delivered), default=0.0)
+    print(f"delivered impulse: max |push_delivered_Ns − nominal| = {worst:.2e} N·s")
+    print(f"runs: {len(delivered)} pushed + {n * len(settings)} unpushed, wall {wall:.0f} s")
+    if args.json:
+        out = {
+            "protocol": {
+                "speed_mps": args.speed,
+                "trials": [asdict(t) for t in trials],
+                "push_duration_s": PUSH_DURATION,
+                "survive_after_s": SURVIVE_AFTER,
+                "tol_Ns": tol,
+            },
+            "platform": f"python {platform.python_version()}, {platform.system()}",
+            "wall_s": wall,
+            "unpushed": {str(k): asdict(v) for k, v in unpushed.items()},
+            "searches": [
+                {**s.table_row(), "curve": [asdict(lv) for lv in s.curve]} for s in searches
+            ],
+        }
+        with open(args.json, "w") as fh:
+            json.dump(out, fh, indent=2)
+    return searches
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
