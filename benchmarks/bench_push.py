@@ -46,6 +46,7 @@ from lipgym.walk import WalkScenario, simulate_walk
 SPEED = 0.25  # walking speed (m/s)
 PUSH_DURATION = 0.1  # s
 SURVIVE_AFTER = 3.0  # s after the push start
+PHYSICS_DT = 0.002  # the G1 model's physics time step (s)
 STEPS = (4, 5, 6, 7)  # steps (1 = the first swing) whose single support is pushed
 PHASES = (0.10, 0.50)  # push start, fraction of the single support
 DIRECTIONS = ("x", "-x", "y", "-y")
@@ -148,8 +149,15 @@ def single_supports(n_steps: int, speed: float = SPEED, gait: GaitConfig | None 
     return out
 
 
-def make_trials(n: int = 20, speed: float = SPEED, gait: GaitConfig | None = None) -> list[Trial]:
-    """The ``n`` fixed trials (see the module docstring)."""
+def make_trials(
+    n: int = 20, speed: float = SPEED, gait: GaitConfig | None = None, dt: float = PHYSICS_DT
+) -> list[Trial]:
+    """The ``n`` fixed trials (see the module docstring).
+
+    ``push_time`` is put half a physics step ``dt`` before a physics step: ``simulate_walk``
+    pushes on the substeps with ``0 <= t − push_time < push_duration``, and with ``push_time`` on
+    the time grid itself float rounding drops one substep (0.98 × the impulse was delivered).
+    """
     if n < 1:
         raise ValueError(f"need at least one trial, got {n}")
     supports = single_supports(max(STEPS), speed, gait)
@@ -160,7 +168,7 @@ def make_trials(n: int = 20, speed: float = SPEED, gait: GaitConfig | None = Non
         j = i // len(STEPS)
         frac = PHASES[0] + (PHASES[1] - PHASES[0]) * (j / (n_phase - 1) if n_phase > 1 else 0.0)
         t_lift, t_land, stance = supports[step - 1]
-        push_time = round(t_lift + frac * (t_land - t_lift), 6)
+        push_time = round(round((t_lift + frac * (t_land - t_lift)) / dt) * dt - 0.5 * dt, 6)
         out.append(Trial(i, i, step, round(frac, 4), push_time, stance))
     return out
 
@@ -242,7 +250,8 @@ def impulse_at_50(
     that side and the value is ``nan``.
     """
     robot = load_model(G1) if robot is None else robot
-    trial_list = make_trials(trials, speed) if isinstance(trials, int) else list(trials)
+    dt = float(robot.model.opt.timestep)
+    trial_list = make_trials(trials, speed, dt=dt) if isinstance(trials, int) else list(trials)
     wall0 = time.perf_counter()
     levels: dict[float, Level] = {}
 
@@ -363,7 +372,7 @@ def main(argv: Sequence[str] | None = None) -> list[Search]:
     settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.step_adjust]
     log = None if args.quiet else (lambda s: print(s, flush=True))
     robot = load_model(G1)
-    trials = make_trials(n, args.speed)
+    trials = make_trials(n, args.speed, dt=float(robot.model.opt.timestep))
     wall0 = time.perf_counter()
     unpushed = {}
     for sa in settings:

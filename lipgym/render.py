@@ -22,6 +22,7 @@ class TrackingRenderer:
         robot: the loaded robot.
         width, height: image size (pixels).
         distance, elevation, azimuth: camera placement (m, deg, deg).
+        model: the model to draw (default ``robot.model``), e.g. a randomized copy.
     """
 
     def __init__(
@@ -32,8 +33,10 @@ class TrackingRenderer:
         distance: float = 2.8,
         elevation: float = -12.0,
         azimuth: float = 120.0,
+        model: mujoco.MjModel | None = None,
     ) -> None:
-        self.renderer = mujoco.Renderer(robot.model, height=height, width=width)
+        model = robot.model if model is None else model
+        self.renderer = mujoco.Renderer(model, height=height, width=width)
         cam = mujoco.MjvCamera()
         cam.type = mujoco.mjtCamera.mjCAMERA_TRACKING
         cam.trackbodyid = robot.pelvis_id

@@ -123,6 +123,7 @@ class AnalyticalController:
         self.stabilizer = Stabilizer(self.config.stabilizer, half, self.config.control_dt)
         self.adjuster = StepAdjuster(self.config.step_adjust, self.config.gait)
         self.contacts = ContactMeasurement()
+        self._obs_contacts = ContactMeasurement()
         spec = robot.spec
         self._kp = np.tile(np.asarray(spec.leg_kp), 2)
         self._kd = np.tile(np.asarray(spec.leg_kd), 2)
@@ -176,8 +177,27 @@ class AnalyticalController:
         return self.planner
 
     # ------------------------------------------------------------------ tick
-    def step(self, data: mujoco.MjData) -> ControlOutput:
-        """One control tick at ``data.time``: returns the actuator controls and references."""
+    def observe(
+        self, data: mujoco.MjData
+    ) -> tuple[GaitReference, ContactMeasurement, NDArray, NDArray]:
+        """The plan reference and the measurements at ``data.time``, without advancing anything.
+
+        Returns ``(ref, contacts, com (3,), com_vel (3,))``; ``contacts`` is a fresh measurement.
+        """
+        planner = self._require()
+        model, robot = self.robot.model, self.robot
+        contacts = measure_contacts(model, data, robot, out=self._obs_contacts)
+        com, com_vel = com_state(model, data, robot)
+        return planner.reference(self.time(data)), contacts, com, com_vel
+
+    def step(
+        self, data: mujoco.MjData, zmp_offset: NDArray[np.float64] | None = None
+    ) -> ControlOutput:
+        """One control tick at ``data.time``: returns the actuator controls and references.
+
+        ``zmp_offset`` (2,) (m, world) shifts the ZMP the stabilizer aims at (a plan-space
+        residual); the DCM reference is the plan's, so the CoM reference stays the bounded one.
+        """
         tic = time.perf_counter()
         planner = self._require()
         model, robot = self.robot.model, self.robot
@@ -197,7 +217,7 @@ class AnalyticalController:
         soles = contacts.sole_centre
         stab = self.stabilizer.step(
             omega=omega,
-            zmp_ref=ref.zmp,
+            zmp_ref=ref.zmp if zmp_offset is None else ref.zmp + zmp_offset,
             dcm_ref=ref.dcm,
             com=com,
             com_vel=com_vel,

@@ -114,6 +114,20 @@ class WalkingPlan:
         """Index of the last placement lifted at or before ``t`` (the current step), ≥ 1."""
         return bisect.bisect_right(self.t_lift, t) - 1
 
+    def stride_phase(self, t: float) -> float:
+        """Phase in [0, 1) of the stride at ``t``: [0, 0.5) while the first-swinging side's step
+        runs (its swing plus the double support after it), [0.5, 1) for the other side's; 0
+        before the first lift-off and after the last landing."""
+        k = self._step_at(t)
+        if k < 2 or t >= self.transfer_end:
+            return 0.0
+        dur = self.t_lift[k + 1] - self.t_lift[k] if k + 1 < len(self.t_lift) else None
+        if dur is None:
+            dur = self.transfer_end - self.t_lift[k]
+        frac = min(max((t - self.t_lift[k]) / dur, 0.0), 1.0 - 1e-9)
+        half = 0.0 if k % 2 == 0 else 0.5  # placements alternate, [0] on the first side
+        return half + 0.5 * frac
+
     def reference(self, t: float) -> GaitReference:
         """The gait reference at time ``t ≥ t_start`` (s)."""
         cx, cy = self.com

@@ -1,0 +1,230 @@
+"""Configuration of the walking environments: every option is a field of a frozen dataclass.
+
+``gym.make("lipgym/G1Walk-v0", **overrides)`` sets any field of :class:`WalkEnvConfig` (nested
+ones by their own dataclass or, flat, as ``push_impulse_range=...`` etc.); a wrong name or an
+out-of-range value raises ``ValueError`` naming it.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from lipgym.control import ControllerConfig
+
+__all__ = [
+    "PerturbationConfig",
+    "RewardWeights",
+    "WalkEnvConfig",
+    "make_config",
+]
+
+
+def _range(name: str, value: tuple[float, float], lo: float, hi: float) -> None:
+    a, b = value
+    if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
+        raise ValueError(
+            f"{name} must be a (min, max) pair with {lo} <= min <= max <= {hi}, got {value}"
+        )
+
+
+def _in(name: str, value: float, lo: float, hi: float) -> None:
+    if not (math.isfinite(value) and lo <= value <= hi):
+        raise ValueError(f"{name} must be in [{lo}, {hi}], got {value}")
+
+
+@dataclass(frozen=True)
+class RewardWeights:
+    """Weights of the reward terms (see :mod:`lipgym.envs.reward` for each term's definition).
+
+    Tracking terms are ``exp(−(error/scale)²)`` in [0, 1]; penalties are ≥ 0 and subtracted.
+    """
+
+    com_tracking: float = 1.0
+    dcm_tracking: float = 0.5
+    zmp_tracking: float = 0.25
+    foot_placement: float = 0.5
+    velocity_tracking: float = 1.0
+    upright: float = 0.5
+    alive: float = 1.0
+    action_magnitude: float = 0.2
+    action_rate: float = 0.1
+    torque: float = 0.05
+    # error scales of the tracking terms (m, m, m, m, m/s, rad)
+    com_scale: float = 0.03
+    dcm_scale: float = 0.05
+    zmp_scale: float = 0.05
+    foot_scale: float = 0.05
+    velocity_scale: float = 0.15
+    upright_scale: float = 0.1
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if f.name.endswith("_scale"):
+                if not (math.isfinite(v) and v > 0):
+                    raise ValueError(f"reward {f.name} must be finite and > 0, got {v}")
+            elif not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"reward weight {f.name} must be finite and >= 0, got {v}")
+
+
+@dataclass(frozen=True)
+class PerturbationConfig:
+    """Pushes and domain randomization (all off by default; on in ``G1WalkPush-v0``).
+
+    Attributes:
+        push: random pushes at the pelvis.
+        push_impulse_range: impulse magnitude (N·s).
+        push_angle_range: direction in the heading frame (rad; 0 = forward, π/2 = left).
+        push_interval_range: time between pushes (s).
+        push_duration: the push is a constant force over this window (s).
+        friction_range: floor sliding friction, sampled per episode.
+        mass_scale_range: every link's mass scaled by one factor each (±10 % by default when on).
+        torso_mass_offset_range: extra mass on the torso (kg).
+        kp_scale_range: scale of the leg position gains (and of the damping with them).
+        latency: one control tick of actuator latency (the ctrl applied is the previous tick's).
+        terrain: ``"flat"`` or ``"rough"`` (a heightfield).
+        rough_amplitude: peak height of the rough heightfield (m).
+        randomize: master switch of the per-episode randomization above.
+    """
+
+    push: bool = False
+    push_impulse_range: tuple[float, float] = (2.0, 8.0)
+    push_angle_range: tuple[float, float] = (-math.pi, math.pi)
+    push_interval_range: tuple[float, float] = (3.0, 6.0)
+    push_duration: float = 0.1
+    randomize: bool = False
+    friction_range: tuple[float, float] = (0.5, 1.0)
+    mass_scale_range: tuple[float, float] = (0.9, 1.1)
+    torso_mass_offset_range: tuple[float, float] = (-1.0, 2.0)
+    kp_scale_range: tuple[float, float] = (0.9, 1.1)
+    latency: bool = False
+    terrain: str = "flat"
+    rough_amplitude: float = 0.02
+
+    def __post_init__(self) -> None:
+        _range("push_impulse_range", self.push_impulse_range, 0.0, 100.0)
+        _range("push_angle_range", self.push_angle_range, -2 * math.pi, 2 * math.pi)
+        _range("push_interval_range", self.push_interval_range, 0.1, 1000.0)
+        _in("push_duration", self.push_duration, 0.002, 1.0)
+        _range("friction_range", self.friction_range, 0.05, 3.0)
+        _range("mass_scale_range", self.mass_scale_range, 0.5, 2.0)
+        _range("torso_mass_offset_range", self.torso_mass_offset_range, -5.0, 20.0)
+        _range("kp_scale_range", self.kp_scale_range, 0.3, 3.0)
+        _in("rough_amplitude", self.rough_amplitude, 0.0, 0.1)
+        if self.terrain not in ("flat", "rough"):
+            raise ValueError(f"terrain must be 'flat' or 'rough', got {self.terrain!r}")
+
+
+@dataclass(frozen=True)
+class WalkEnvConfig:
+    """The walking environment.
+
+    Attributes:
+        prior: ``"plan"`` (residual on the analytical controller) or ``"none"`` (the action is
+            the joint target around the nominal pose; the plan still feeds observation/reward).
+        action: ``"joint"`` (12 leg joint offsets) or ``"plan"`` (ZMP and next-footstep offsets).
+        residual_scale: joint offset per unit action (rad), all 12 leg joints.
+        none_action_scale: joint target range per unit action for ``prior="none"`` (rad).
+        plan_zmp_scale: ZMP offset per unit action for ``action="plan"`` (m).
+        plan_step_scale: next-footstep offset per unit action for ``action="plan"`` (m).
+        vx_range, vy_range, yaw_rate_range: command sampled per episode (m/s, m/s, rad/s).
+        control_dt: environment step (s), 50 Hz by default.
+        max_episode_steps: truncation length.
+        obs_noise: standard deviation scale of the observation noise (0: none).
+        min_pelvis_height: terminate below this (m).
+        max_tilt: terminate when the pelvis tilts more than this (rad).
+        settle_time: standing time before walking starts at reset (s).
+        init_noise: joint angle/velocity noise at reset (rad, rad/s).
+        reward: reward weights.
+        perturbation: pushes and randomization.
+        controller: the analytical controller (prior, observation and reward reference).
+    """
+
+    prior: str = "plan"
+    action: str = "joint"
+    residual_scale: float = 0.1
+    none_action_scale: float = 0.5
+    plan_zmp_scale: float = 0.02
+    plan_step_scale: float = 0.05
+    vx_range: tuple[float, float] = (0.1, 0.3)
+    vy_range: tuple[float, float] = (-0.05, 0.05)
+    yaw_rate_range: tuple[float, float] = (-0.1, 0.1)
+    control_dt: float = 0.02
+    max_episode_steps: int = 1000
+    obs_noise: float = 0.0
+    min_pelvis_height: float = 0.45
+    max_tilt: float = 0.7
+    settle_time: float = 0.3
+    init_noise: float = 0.01
+    reward: RewardWeights = field(default_factory=RewardWeights)
+    perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
+
+    def __post_init__(self) -> None:
+        if self.prior not in ("plan", "none"):
+            raise ValueError(f"prior must be 'plan' or 'none', got {self.prior!r}")
+        if self.action not in ("joint", "plan"):
+            raise ValueError(f"action must be 'joint' or 'plan', got {self.action!r}")
+        if self.prior == "none" and self.action == "plan":
+            raise ValueError("action='plan' needs prior='plan'")
+        _in("residual_scale", self.residual_scale, 0.0, 1.0)
+        _in("none_action_scale", self.none_action_scale, 0.0, 3.0)
+        _in("plan_zmp_scale", self.plan_zmp_scale, 0.0, 0.2)
+        _in("plan_step_scale", self.plan_step_scale, 0.0, 0.3)
+        _range("vx_range", self.vx_range, -1.0, 1.5)
+        _range("vy_range", self.vy_range, -0.5, 0.5)
+        _range("yaw_rate_range", self.yaw_rate_range, -1.5, 1.5)
+        _in("control_dt", self.control_dt, 0.002, 0.1)
+        ratio = self.control_dt / self.controller.control_dt
+        if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
+            raise ValueError(
+                f"control_dt ({self.control_dt}) must be a multiple of the controller's "
+                f"control_dt ({self.controller.control_dt})"
+            )
+        if not (isinstance(self.max_episode_steps, int) and self.max_episode_steps >= 1):
+            raise ValueError(f"max_episode_steps must be an int >= 1, got {self.max_episode_steps}")
+        _in("obs_noise", self.obs_noise, 0.0, 10.0)
+        _in("min_pelvis_height", self.min_pelvis_height, 0.0, 1.0)
+        _in("max_tilt", self.max_tilt, 0.05, math.pi)
+        _in("settle_time", self.settle_time, 0.0, 5.0)
+        _in("init_noise", self.init_noise, 0.0, 0.5)
+
+
+def make_config(base: WalkEnvConfig | None = None, **overrides: Any) -> WalkEnvConfig:
+    """``base`` with ``overrides``: top-level fields, or fields of ``reward``/``perturbation``
+    given flat (``push=True``, ``alive=2.0``) or as ``"reward.alive"``-style dotted names."""
+    base = WalkEnvConfig() if base is None else base
+    top = {f.name for f in dataclasses.fields(WalkEnvConfig)}
+    nested = {
+        "reward": {f.name for f in dataclasses.fields(RewardWeights)},
+        "perturbation": {f.name for f in dataclasses.fields(PerturbationConfig)},
+    }
+    direct: dict[str, Any] = {}
+    sub: dict[str, dict[str, Any]] = {"reward": {}, "perturbation": {}}
+    for key, value in overrides.items():
+        if "." in key:
+            group, name = key.split(".", 1)
+            if group not in nested or name not in nested[group]:
+                raise ValueError(f"unknown option {key!r}")
+            sub[group][name] = value
+        elif key in top:
+            direct[key] = value
+        elif any(key in names for names in nested.values()):
+            group = next(g for g, names in nested.items() if key in names)
+            sub[group][key] = value
+        else:
+            valid = sorted(top | nested["reward"] | nested["perturbation"])
+            raise ValueError(f"unknown option {key!r}; valid: {valid}")
+    for group in ("reward", "perturbation"):
+        if sub[group]:
+            current = direct.get(group, getattr(base, group))
+            direct[group] = dataclasses.replace(current, **_tuples(sub[group]))
+    return dataclasses.replace(base, **_tuples(direct))
+
+
+def _tuples(d: dict[str, Any]) -> dict[str, Any]:
+    """Lists from JSON/CLI become tuples (the dataclasses are frozen and hashable)."""
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in d.items()}

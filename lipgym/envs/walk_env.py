@@ -1,0 +1,364 @@
+"""``lipgym/G1Walk-v0``: residual RL on top of the analytical walking controller.
+
+Each ``step`` (50 Hz by default) runs the analytical controller's ticks (100 Hz) and the physics
+(500 Hz). With ``prior="plan"`` and ``action="joint"`` the action is a residual on the 12 leg
+joint targets, ``ctrl = ctrl_plan + residual_scale · a``: **a zero action is exactly the
+plan-only controller**. With ``action="plan"`` the action is a plan-space residual: a ZMP offset
+(heading frame, ``plan_zmp_scale`` per unit) the stabilizer aims at, and an offset of the next
+footstep (``plan_step_scale`` per unit) applied through :meth:`GaitPlanner.shift_footstep` and a
+C¹ replan, so the CoM reference stays the bounded solution. With ``prior="none"`` the action is
+the leg joint target around the nominal crouch; the plan still runs for the observation and the
+reward.
+"""
+
+from __future__ import annotations
+
+import collections
+import math
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+from lipgym.control import AnalyticalController
+from lipgym.control.controller import ControlOutput, pelvis_tilt
+from lipgym.envs.config import WalkEnvConfig, make_config
+from lipgym.envs.observation import ObservationLayout
+from lipgym.envs.perturbations import DomainRandomizer, PushSchedule
+from lipgym.envs.reward import reward_terms
+from lipgym.gait import Command
+from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
+
+__all__ = ["G1WalkEnv"]
+
+_UNSTABLE = (
+    mujoco.mjtWarning.mjWARN_BADQACC,
+    mujoco.mjtWarning.mjWARN_BADQPOS,
+    mujoco.mjtWarning.mjWARN_BADQVEL,
+)
+
+
+def _rot2(yaw: float, v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Rotate planar vectors (..., 2) by ``-yaw``: world → heading frame."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    v = np.asarray(v, dtype=float)
+    return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1]], axis=-1)
+
+
+class G1WalkEnv(gym.Env):
+    """Unitree G1 walking on the bounded LIP plan, with a residual action (see module docstring).
+
+    Args:
+        render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
+        config: a :class:`WalkEnvConfig`; ``**overrides`` change any of its fields.
+        robot: a loaded robot to reuse (default: load the G1).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
+
+    def __init__(
+        self,
+        render_mode: str | None = None,
+        config: WalkEnvConfig | None = None,
+        robot: LoadedRobot | None = None,
+        **overrides: Any,
+    ) -> None:
+        super().__init__()
+        self.config = make_config(config, **overrides)
+        cfg = self.config
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode must be one of {self.metadata['render_modes']} or None")
+        self.render_mode = render_mode
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / cfg.control_dt)}
+        self.robot = load_model(G1) if robot is None else robot
+        import copy
+
+        self.model = copy.deepcopy(self.robot.model)  # the simulation's (randomized) copy
+        self.data = mujoco.MjData(self.model)
+        self.controller = AnalyticalController(self.robot, cfg.controller)
+        self.n_ticks = round(cfg.control_dt / cfg.controller.control_dt)
+        self.randomizer = DomainRandomizer(self.model, self.robot, cfg.perturbation)
+        self.pushes = PushSchedule(cfg.perturbation)
+        self.action_size = 12 if cfg.action == "joint" else 4
+        self.layout = ObservationLayout.for_action(self.action_size)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (self.action_size,), dtype=np.float32)
+        self.observation_space = gym.spaces.Box(
+            -np.inf, np.inf, (self.layout.size,), dtype=np.float32
+        )
+        self._slices = self.layout.slices
+        self._noise_std = self.layout.noise_std() * cfg.obs_noise
+        root = int(self.model.body_jntadr[self.robot.pelvis_id])
+        self._qadr = int(self.model.jnt_qposadr[root])
+        self._dadr = int(self.model.jnt_dofadr[root])
+        self._leg_act = self.robot.leg_actuator_ids
+        self._leg_q = self.robot.leg_qpos_adr
+        self._leg_dof = self.robot.leg_dof_adr
+        self._nominal_leg = self.robot.crouch_qpos[self._leg_q].copy()
+        self._limits = np.concatenate([leg.torque_limits for leg in self.robot.legs])
+        self._renderer = None
+        self._viewer = None
+        self._out: ControlOutput | None = None
+        self.command = Command()
+        self._steps = 0
+        self._last_action = np.zeros(self.action_size)
+        self._prev_ctrl: NDArray[np.float64] | None = None
+        self._started = False
+        self._com_hist: collections.deque = collections.deque()
+        self._step_offset = np.zeros(2)
+        self._step_index = -1
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        super().reset(seed=seed)
+        cfg, rng = self.config, self.np_random
+        options = options or {}
+        if "command" in options:
+            vx, vy, wz = options["command"]
+            self.command = Command(float(vx), float(vy), float(wz))
+        else:
+            self.command = Command(
+                float(rng.uniform(*cfg.vx_range)),
+                float(rng.uniform(*cfg.vy_range)),
+                float(rng.uniform(*cfg.yaw_rate_range)),
+            )
+        dr = self.randomizer.apply(rng)
+        mujoco.mj_resetData(self.model, self.data)
+        reset_to_crouch(self.model, self.data, self.robot, rng=rng, noise=cfg.init_noise)
+        self.data.ctrl[:] = self.robot.crouch_ctrl
+        for _ in range(round(cfg.settle_time / self.model.opt.timestep)):
+            mujoco.mj_step(self.model, self.data)
+        self.controller.reset(self.data, self.command)
+        self.pushes.reset(rng, 0.0)
+        self._steps = 0
+        self._last_action = np.zeros(self.action_size)
+        self._prev_ctrl = None
+        self._com_hist.clear()
+        self._step_offset = np.zeros(2)
+        self._step_index = -1
+        self._out = None
+        obs = self._observe(*self.controller.observe(self.data))
+        self._started = True
+        info = {"command": np.array([self.command.vx, self.command.vy, self.command.yaw_rate])}
+        info["randomization"] = dr
+        return obs, info
+
+    # ------------------------------------------------------------------ step
+    def step(
+        self, action: NDArray[np.float32]
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        if not getattr(self, "_started", False):
+            raise RuntimeError("call reset() before step()")
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (self.action_size,):
+            raise ValueError(f"action must have shape ({self.action_size},), got {a.shape}")
+        if not np.all(np.isfinite(a)):
+            raise ValueError("action must be finite (got NaN or inf); nothing was applied")
+        a = np.clip(a, -1.0, 1.0)
+        cfg, model, data, ctl = self.config, self.model, self.data, self.controller
+        dt_phys = model.opt.timestep
+        zmp_offset = None
+        if cfg.action == "plan":
+            zmp_offset, _ = self._apply_plan_action(a)
+        unstable = False
+        for _ in range(self.n_ticks):
+            out = ctl.step(data, zmp_offset=zmp_offset)
+            ctrl = out.ctrl.copy()
+            if cfg.prior == "none":
+                ctrl[self._leg_act] = self._nominal_leg + cfg.none_action_scale * a
+            elif cfg.action == "joint":
+                ctrl[self._leg_act] += cfg.residual_scale * a
+            applied = ctrl
+            if cfg.perturbation.latency:
+                applied = ctrl if self._prev_ctrl is None else self._prev_ctrl
+                self._prev_ctrl = ctrl
+            data.ctrl[:] = applied
+            heading = out.ref.pelvis_yaw
+            for _ in range(ctl.substeps):
+                f = self.pushes.force_at(ctl.time(data), dt_phys, heading, self.np_random)
+                data.xfrc_applied[self.robot.pelvis_id, :2] = f
+                mujoco.mj_step(model, data)
+            self._out = out
+            if any(data.warning[w].number for w in _UNSTABLE) or not np.all(np.isfinite(data.qpos)):
+                unstable = True
+                break
+        self._steps += 1
+        prev_action = self._last_action
+        self._last_action = a
+        if unstable:
+            obs = np.zeros(self.layout.size, dtype=np.float32)
+            info = {"termination": "unstable", "reward_terms": {}}
+            return obs, 0.0, True, False, info
+        observed = ctl.observe(data)
+        obs = self._observe(*observed)
+        terms, termination, extra = self._reward_and_termination(*observed, a, prev_action)
+        reward = float(sum(terms.values()))
+        terminated = termination is not None
+        truncated = (not terminated) and self._steps >= cfg.max_episode_steps
+        info = {"reward_terms": terms, "termination": termination, **extra}
+        if self.render_mode == "human":
+            self.render()
+        return obs, reward, terminated, truncated, info
+
+    def _apply_plan_action(self, a: NDArray[np.float64]) -> tuple[NDArray[np.float64], bool]:
+        """Plan-space residual: ZMP offset (returned) and next-footstep offset (applied)."""
+        cfg, ctl = self.config, self.controller
+        t = ctl.time(self.data)
+        planner = ctl.planner
+        yaw = planner.reference(t).pelvis_yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        zx, zy = cfg.plan_zmp_scale * a[0], cfg.plan_zmp_scale * a[1]
+        zmp_offset = np.array([c * zx - s * zy, s * zx + c * zy])
+        plan = planner.plan
+        idx = next(
+            (i for i in range(2, len(plan.placements) - 1) if plan.t_land[i] > t + 0.05), None
+        )
+        moved = False
+        if idx is not None:
+            gidx = plan.first_index + idx
+            if gidx != self._step_index:
+                self._step_index, self._step_offset = gidx, np.zeros(2)
+            sx, sy = cfg.plan_step_scale * a[2], cfg.plan_step_scale * a[3]
+            target = np.array([c * sx - s * sy, s * sx + c * sy])
+            delta = target - self._step_offset
+            if np.hypot(*delta) > 1e-4:
+                planner.shift_footstep(idx, float(delta[0]), float(delta[1]), t)
+                planner.replan(t)  # from the reference state: C¹, bounded
+                self._step_offset = target
+                moved = True
+        return zmp_offset, moved
+
+    # ------------------------------------------------------------------ observation
+    def _observe(self, ref, contacts, com3, vel3) -> NDArray[np.float32]:
+        d, sl = self.data, self._slices
+        obs = np.zeros(self.layout.size)
+        q = d.qpos[self._qadr + 3 : self._qadr + 7]
+        rot = np.empty(9)
+        mujoco.mju_quat2Mat(rot, q)
+        rot = rot.reshape(3, 3)
+        obs[sl["gravity"]] = rot.T @ np.array([0.0, 0.0, -1.0])
+        obs[sl["base_ang_vel"]] = d.qvel[self._dadr + 3 : self._dadr + 6]
+        obs[sl["base_lin_vel"]] = rot.T @ d.qvel[self._dadr : self._dadr + 3]
+        obs[sl["joint_pos"]] = d.qpos[self._leg_q] - self._nominal_leg
+        obs[sl["joint_vel"]] = d.qvel[self._leg_dof]
+        obs[sl["last_action"]] = self._last_action
+        phase = self.controller.planner.plan.stride_phase(self.controller.time(d))
+        obs[sl["phase"]] = (math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase))
+        obs[sl["contact_plan"]] = ref.contact.astype(float)
+        obs[sl["command"]] = (self.command.vx, self.command.vy, self.command.yaw_rate)
+        yaw = ref.pelvis_yaw
+        om = self.controller.planner.config.omega
+        com, vel = com3[:2], vel3[:2]
+        obs[sl["com_error"]] = np.concatenate(
+            [_rot2(yaw, com - ref.com_pos), _rot2(yaw, vel - ref.com_vel)]
+        )
+        obs[sl["dcm_error"]] = _rot2(yaw, com + vel / om - ref.dcm)
+        t = self.controller.time(d)
+        plan = self.controller.planner.plan
+        zmps = [ref.zmp] + [
+            np.array([plan.zmp[0](t + dt), plan.zmp[1](t + dt)]) for dt in (0.2, 0.4)
+        ]
+        obs[sl["zmp_preview"]] = np.concatenate([_rot2(yaw, z - com) for z in zmps])
+        pel = d.xpos[self.robot.pelvis_id][:2]
+        steps = ref.next_footsteps
+        rel = _rot2(yaw, steps[:, :2] - pel)
+        dyaw = (steps[:, 2] - yaw + math.pi) % (2 * math.pi) - math.pi
+        obs[sl["next_footsteps"]] = np.column_stack([rel, dyaw]).ravel()
+        zm = contacts.zmp
+        obs[sl["zmp_error"]] = _rot2(yaw, zm - ref.zmp) if np.all(np.isfinite(zm)) else 0.0
+        if self.config.obs_noise > 0:
+            obs += self._noise_std * self.np_random.standard_normal(obs.size)
+        return obs.astype(np.float32)
+
+    # ------------------------------------------------------------------ reward
+    def _reward_and_termination(self, ref, contacts, com3, vel3, a, prev_a):
+        cfg, d = self.config, self.data
+        om = self.controller.planner.config.omega
+        com, vel = com3[:2], vel3[:2]
+        t = self.controller.time(d)
+        self._com_hist.append((t, com.copy(), ref.pelvis_yaw))
+        stride = 2 * self.controller.planner.config.step_duration
+        while self._com_hist and t - self._com_hist[0][0] > stride:
+            self._com_hist.popleft()
+        t0, c0, yaw0 = self._com_hist[0]
+        yaw = ref.pelvis_yaw
+        if t - t0 > 0.5 * stride:
+            v_avg = _rot2(yaw, (com - c0) / (t - t0))
+            yaw_rate = ((yaw - yaw0 + math.pi) % (2 * math.pi) - math.pi) / (t - t0)
+        else:  # not enough history yet: the plan's own velocity is the reference
+            v_avg = _rot2(yaw, ref.com_vel)
+            yaw_rate = ref.pelvis_yaw_rate
+        v_cmd = np.array([self.command.vx, self.command.vy])
+        vel_err = math.hypot(*(v_avg - v_cmd), yaw_rate - self.command.yaw_rate)
+        tilt, _ = pelvis_tilt(d, self._qadr, self._dadr)
+        zm = contacts.zmp
+        zmp_err = float(np.hypot(*(zm - ref.zmp))) if np.all(np.isfinite(zm)) else None
+        soles = contacts.sole_centre
+        foot_errs = [
+            float(np.hypot(*(soles[i, :2] - ref.feet[i, :2]))) for i in (0, 1) if ref.contact[i]
+        ]
+        torque_ratio = np.abs(d.qfrc_actuator[self._leg_dof]) / self._limits
+        terms = reward_terms(
+            cfg.reward,
+            com_err=float(np.hypot(*(com - ref.com_pos))),
+            dcm_err=float(np.hypot(*(com + vel / om - ref.dcm))),
+            zmp_err=zmp_err,
+            foot_errs=foot_errs,
+            vel_err=vel_err,
+            tilt=float(np.hypot(*tilt)),
+            action=a,
+            prev_action=prev_a,
+            torque_ratio=torque_ratio,
+        )
+        termination = None
+        if d.xpos[self.robot.pelvis_id][2] < cfg.min_pelvis_height:
+            termination = "pelvis_height"
+        elif float(np.max(np.abs(tilt))) > cfg.max_tilt:
+            termination = "tilt"
+        elif contacts.non_foot_contact:
+            termination = "non_foot_contact"
+        push = self.pushes.history[-1] if self.pushes.history else None
+        extra = {
+            "command": v_cmd.tolist() + [self.command.yaw_rate],
+            "com": com3.copy(),
+            "com_ref": ref.com_pos.copy(),
+            "dcm_error": com + vel / om - ref.dcm,
+            "zmp": zm.copy(),
+            "zmp_ref": ref.zmp.copy(),
+            "phase": ref.phase,
+            "velocity_avg": v_avg,
+            "torque_ratio_max": float(torque_ratio.max()),
+            "push_active": self.pushes.current is not None,
+            "push_impulse_Ns": push.delivered if push else 0.0,
+            "push_nominal_Ns": push.impulse if push else 0.0,
+            "push_count": len(self.pushes.history),
+            "time": t,
+        }
+        return terms, termination, extra
+
+    # ------------------------------------------------------------------ rendering
+    def render(self) -> NDArray[np.uint8] | None:
+        if self.render_mode == "rgb_array":
+            if self._renderer is None:
+                from lipgym.render import TrackingRenderer
+
+                self._renderer = TrackingRenderer(self.robot, model=self.model)
+            return self._renderer.render(self.data)
+        if self.render_mode == "human":
+            if self._viewer is None:
+                import mujoco.viewer
+
+                self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
+            self._viewer.sync()
+        return None
+
+    def close(self) -> None:
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
+        if self._viewer is not None:
+            self._viewer.close()
+            self._viewer = None
