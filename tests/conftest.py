@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
-import numpy as np
-from hypothesis import settings
-from hypothesis import strategies as st
+import os
 
-from lipgym.lip import PiecewisePolynomial
+os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; before mujoco is imported
+
+import numpy as np  # noqa: E402
+from hypothesis import settings  # noqa: E402
+from hypothesis import strategies as st  # noqa: E402
+
+from lipgym.lip import PiecewisePolynomial  # noqa: E402
 
 settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
 settings.load_profile("ci")

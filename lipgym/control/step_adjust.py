@@ -1,21 +1,44 @@
-"""Online step adjustment from the boundedness constraint (eq. 16/23).
+"""Online step adjustment from the boundedness constraint (eq. 16/20/23).
 
-At a touchdown at time ``t`` the measured divergent component ``ξ = x_c + ẋ_c/ω`` (eq. 20) generally
-differs from the plan's. Keeping everything else, moving the next footstep (and every later one
-with it) by ``δ`` adds ``δ·U(t)`` to the ZMP, with ``U`` the held unit step of that footstep's
-double support. The plan is bounded from the measured state iff (eq. 23)
+The measured divergent component ``ξ = x_c + ẋ_c/ω`` (eq. 20) must equal the plan's ``x_u*(t; z)``
+(eq. 16) for the CoM to stay bounded. Write the ZMP as the nominal one (the footsteps as they are)
+plus two of the paper's basis functions (Sec. V, eq. 21–23), per axis:
 
-    ξ_measured = x_u*(t; z_plan) + δ · x_u*(t; U)    ⇔    δ = (ξ_measured − ξ_plan) / x_u*(t; U),
+- ``δ·U(t)``: the footstep ``k`` not landed yet, and every later one with it, moved by ``δ``;
+  ``U`` is the held unit step of its double support (0 before ``t_land_k``, 1 after);
+- ``m·B(t)``, ``B = 1 − U``: an offset ``m`` of the ZMP on the current stance sole, held until
+  that touchdown and handed over during the transfer — the "ankle strategy".
 
-the paper's "the ZMP is to be determined so that (16) is satisfied for the current initial
-conditions". ``x_u*(t; U) ≈ e^{−ω (t_land − t)}`` is small (the next footstep acts late), so the
-shift is a dead-banded, gain-scaled, clipped version of ``δ``; the plan is then rebuilt from the
-measured state, what the clip left over going into a fading ZMP offset (:mod:`lipgym.gait.plan`).
-Shifts are limited in the heading frame of the moved footstep.
+Eq. 23 then reads (``U + B = 1``, so ``x_u*(t; B) = 1 − s``)
+
+    E = ξ_measured − x_u*(t; z_nominal) = δ · s + m · (1 − s),   s = x_u*(t; U) ≈ e^{−ω(t_land − t)}
+
+(the paper's "the ZMP is to be determined so that (16) is satisfied for the current initial
+conditions"). The sole can only give ``|m| ≤ ankle`` (a share of its half-size, the rest left to
+the stabilizer's feedback), so the smallest step that restores boundedness is
+
+    m = clip(E / (1 − s), ±ankle),    δ = gain · (E − m (1 − s)) / s.
+
+That is the dead band: while the stance sole can absorb the error (``|E| ≤ ankle·(1 − s)`` per axis of
+the stance foot's heading frame) nothing moves. Otherwise the footstep moves (limited in its heading
+frame relative to where it was when its swing began, and kept ``min_foot_separation`` from the
+stance foot) and the plan is rebuilt from the measured state (:meth:`GaitPlanner.replan`): the
+planner solves the same constraint for its ZMP offset, which is then ``m`` (more if the limits
+clipped ``δ``).
+
+When. ``s`` is what makes a step useful: at touchdown the next footstep lands a whole step later
+(``s ≈ e^{−0.8 ω} ≈ 0.04`` for the default gait, so 1 cm of error asks 25 cm of step), while during
+the swing the swinging foot lands within ``t_land − t`` (``s ≈ 0.3`` with 0.3 s left). So
+:meth:`StepAdjuster.update`, called every control tick, re-solves the constraint during single
+support and re-targets the swinging foot in the air (:meth:`GaitPlanner.shift_footstep`, C² from
+its planned state), as long as at least ``min_swing_left`` of the swing is left; changes under
+``deadband`` are not made. :meth:`StepAdjuster.adjust` is the touchdown-only entry (the next
+footstep), kept for a controller that calls the adjuster only at touchdown.
 """
 
 from __future__ import annotations
 
+import bisect
 import math
 from dataclasses import dataclass
 
@@ -33,16 +56,27 @@ class StepAdjustConfig:
     """Online step adjustment settings.
 
     Attributes:
-        enabled: adjust at touchdown.
+        enabled: adjust the footsteps online.
         gain: fraction of the boundedness shift ``δ`` applied.
-        deadband: DCM errors below this norm are left to the stabilizer (m).
-        max_forward, max_backward, max_outward, max_inward: shift limits in the moved
-            footstep's heading frame (m); outward is away from the stance foot.
+        deadband: footstep changes smaller than this (m) are not made.
+        ankle_x, ankle_y: ZMP offset (m) the adjustment may ask of the stance sole, along and
+            across its heading; errors the sole can absorb this way move no footstep.
+        mid_swing: re-target the swinging foot during single support (:meth:`StepAdjuster.update`).
+        min_swing_left: no re-target of a swing that lands sooner than this (s).
+        at_touchdown: at touchdown, move the next footstep (:meth:`StepAdjuster.adjust`).
+        max_forward, max_backward, max_outward, max_inward: shift limits (m) in the moved
+            footstep's heading frame, relative to where it was when its swing began (at
+            touchdown: when adjusted); outward is away from the stance foot.
     """
 
     enabled: bool = False
     gain: float = 1.0
-    deadband: float = 0.02
+    deadband: float = 0.01
+    ankle_x: float = 0.04
+    ankle_y: float = 0.01
+    mid_swing: bool = True
+    min_swing_left: float = 0.12
+    at_touchdown: bool = True
     max_forward: float = 0.15
     max_backward: float = 0.10
     max_outward: float = 0.12
@@ -52,6 +86,9 @@ class StepAdjustConfig:
         for name in (
             "gain",
             "deadband",
+            "ankle_x",
+            "ankle_y",
+            "min_swing_left",
             "max_forward",
             "max_backward",
             "max_outward",
@@ -62,54 +99,173 @@ class StepAdjustConfig:
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
 
 
+def _rot(yaw: float) -> NDArray[np.float64]:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
 class StepAdjuster:
-    """Applies :class:`StepAdjustConfig` to a :class:`GaitPlanner` at touchdown."""
+    """Applies :class:`StepAdjustConfig` to a :class:`GaitPlanner`.
+
+    Attributes:
+        last_shift: the last (dx, dy) applied (m, world).
+        n_adjustments: number of footstep changes made.
+        shifts: ``{global placement index: total (dx, dy)}`` applied to each footstep (m, world).
+    """
 
     def __init__(self, config: StepAdjustConfig, gait: GaitConfig) -> None:
         self.config = config
         self.gait = gait
         self.last_shift = np.zeros(2)
         self.n_adjustments = 0
+        self.shifts: dict[int, NDArray[np.float64]] = {}
+        self._base: dict[int, NDArray[np.float64]] = {}
+
+    # ------------------------------------------------------------------ the constraint
+    def _sensitivity(self, t: float, t_land: float) -> float:
+        """``s = x_u*(t; U)`` of the held unit step of the double support after ``t_land``."""
+        gait = self.gait
+        u = basis_step(t_land, gait.double_support, t0=t, kind=gait.transfer)
+        return float(BoundedCoM(u, gait.omega, xs0=0.0).xu0)
+
+    def _zmp_point(self, x: float, y: float, yaw: float) -> NDArray[np.float64]:
+        off = self.gait.zmp_offset_x
+        return np.array([x + off * math.cos(yaw), y + off * math.sin(yaw)])
+
+    def _solve(
+        self,
+        plan,
+        idx: int,
+        t: float,
+        err: NDArray[np.float64],
+        s: float,
+        stance_yaw: float,
+    ) -> NDArray[np.float64]:
+        """Total shift (world, m) of placement ``idx`` beyond its base from the error ``err``."""
+        cfg = self.config
+        step = plan.placements[idx]
+        gid = plan.first_index + idx
+        base = self._base.get(gid, step.xy)
+        current = step.xy - base
+        # the error in the stance foot's heading frame: the ankle band is a box of the sole
+        r_st = _rot(stance_yaw)
+        e_st = r_st.T @ err
+        band = np.array([cfg.ankle_x, cfg.ankle_y]) * (1.0 - s)
+        excess = e_st - np.clip(e_st, -band, band)
+        delta = r_st @ (cfg.gain * excess / s)
+        total = current + delta
+        # limits in the moved footstep's heading frame, relative to its base
+        r = _rot(step.yaw)
+        fwd, lat = r.T @ total
+        fwd = min(max(fwd, -cfg.max_backward), cfg.max_forward)
+        out_sign = 1.0 if step.side == 0 else -1.0  # left foot: outward is +y in its frame
+        lat_out = min(max(out_sign * lat, -cfg.max_inward), cfg.max_outward)
+        total = r @ np.array([fwd, out_sign * lat_out])
+        # keep the feet apart: lateral distance from the stance foot >= min_foot_separation
+        stance = plan.placements[idx - 1]
+        r_s = _rot(stance.yaw)
+        rel = r_s.T @ (base + total - stance.xy)
+        need = self.gait.min_foot_separation
+        if out_sign * rel[1] < need:
+            rel[1] = out_sign * need
+            total = r_s @ rel + stance.xy - base
+        return total
+
+    def _apply(
+        self,
+        planner: GaitPlanner,
+        idx: int,
+        total: NDArray[np.float64],
+        t: float,
+        com: NDArray[np.float64],
+        com_vel: NDArray[np.float64],
+    ) -> bool:
+        plan = planner.plan
+        step = plan.placements[idx]
+        gid = plan.first_index + idx
+        base = self._base.setdefault(gid, step.xy.copy())
+        change = base + total - step.xy
+        if float(np.hypot(*change)) < max(self.config.deadband, 1e-9):
+            return False
+        planner.shift_footstep(idx, float(change[0]), float(change[1]), t)
+        planner.replan(t, com, com_vel)
+        self.last_shift = change
+        self.shifts[gid] = total.copy()
+        self.n_adjustments += 1
+        return True
+
+    # ------------------------------------------------------------------ entries
+    def update(
+        self,
+        planner: GaitPlanner,
+        t: float,
+        com: NDArray[np.float64],
+        com_vel: NDArray[np.float64],
+        touchdown: bool = False,
+    ) -> bool:
+        """Per control tick: re-target the swing (single support), or at ``touchdown`` the next
+        footstep if ``at_touchdown``; True if the plan changed."""
+        if not self.config.enabled:
+            return False
+        com, com_vel = np.asarray(com, dtype=float)[:2], np.asarray(com_vel, dtype=float)[:2]
+        if touchdown and self.config.at_touchdown:
+            return self.adjust(planner, t, com, com_vel)
+        if self.config.mid_swing:
+            return self._mid_swing(planner, t, com, com_vel)
+        return False
+
+    def _mid_swing(
+        self, planner: GaitPlanner, t: float, com: NDArray[np.float64], com_vel: NDArray[np.float64]
+    ) -> bool:
+        plan = planner.plan
+        idx = bisect.bisect_right(plan.t_lift, t) - 1
+        if idx < 2 or idx >= len(plan.placements) - 1 or plan.swings[idx] is None:
+            return False  # standing feet, or the stop step: leave it to the stabilizer
+        t_land = plan.t_land[idx]
+        if t_land - t < self.config.min_swing_left:
+            return False
+        ref = plan.reference(t)
+        stance = plan.placements[idx - 1]
+        s = self._sensitivity(t, t_land)
+        # the error w.r.t. the nominal ZMP: the plan's own offset on the sole counts as used
+        offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
+        err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
+        total = self._solve(plan, idx, t, err, s, stance.yaw)
+        return self._apply(planner, idx, total, t, com, com_vel)
 
     def shift_for(
         self, planner: GaitPlanner, t: float, com: NDArray[np.float64], com_vel: NDArray[np.float64]
     ) -> tuple[int, NDArray[np.float64]] | None:
-        """The placement to move and its (dx, dy) (m), or None when there is nothing to do."""
-        cfg, gait = self.config, self.gait
+        """At touchdown: the placement to move and its (dx, dy) (m), or None (nothing to do)."""
         plan = planner.plan
-        om = gait.omega
-        ref = plan.reference(t)
-        err = com + com_vel / om - ref.dcm
-        norm = float(np.hypot(*err))
-        if norm <= cfg.deadband:
-            return None
-        # the next footstep not lifted yet
         idx = next((i for i in range(2, len(plan.placements)) if plan.t_lift[i] > t), None)
         if idx is None or idx >= len(plan.placements) - 1:
             return None  # stopping: leave it to the stabilizer
-        t_land = plan.t_land[idx]
-        sens = BoundedCoM(basis_step(t_land, gait.double_support, t0=t), om, xs0=0.0).xu0
-        delta = cfg.gain * err * (1.0 - cfg.deadband / norm) / sens
-        step = plan.placements[idx]
-        c, s = math.cos(step.yaw), math.sin(step.yaw)
-        fwd, lat = c * delta[0] + s * delta[1], -s * delta[0] + c * delta[1]
-        fwd = min(max(fwd, -cfg.max_backward), cfg.max_forward)
-        out_sign = 1.0 if step.side == 0 else -1.0  # left foot: outward is +y in its frame
-        lat_out = min(max(out_sign * lat, -cfg.max_inward), cfg.max_outward)
-        lat = out_sign * lat_out
-        return idx, np.array([c * fwd - s * lat, s * fwd + c * lat])
+        ref = plan.reference(t)
+        s = self._sensitivity(t, plan.t_land[idx])
+        err = com + com_vel / self.gait.omega - ref.dcm
+        stance = plan.placements[idx - 1]
+        total = self._solve(plan, idx, t, err, s, stance.yaw)
+        gid = plan.first_index + idx
+        change = self._base.get(gid, plan.placements[idx].xy) + total - plan.placements[idx].xy
+        if float(np.hypot(*change)) < max(self.config.deadband, 1e-9):
+            return None
+        return idx, change
 
     def adjust(
         self, planner: GaitPlanner, t: float, com: NDArray[np.float64], com_vel: NDArray[np.float64]
     ) -> bool:
-        """Shift the next footstep and rebuild the plan from the measured state; True if done."""
-        found = self.shift_for(planner, t, np.asarray(com)[:2], np.asarray(com_vel)[:2])
+        """At touchdown: shift the next footstep, rebuild the plan from the measured state."""
+        if not self.config.at_touchdown:
+            self.last_shift = np.zeros(2)
+            return False
+        com, com_vel = np.asarray(com, dtype=float)[:2], np.asarray(com_vel, dtype=float)[:2]
+        found = self.shift_for(planner, t, com, com_vel)
         if found is None:
             self.last_shift = np.zeros(2)
             return False
-        idx, shift = found
-        planner.shift_footstep(idx, float(shift[0]), float(shift[1]), t)
-        planner.replan(t, com, com_vel)
-        self.last_shift = shift
-        self.n_adjustments += 1
-        return True
+        idx, change = found
+        plan = planner.plan
+        step = plan.placements[idx]
+        total = self._base.setdefault(plan.first_index + idx, step.xy.copy())
+        return self._apply(planner, idx, step.xy + change - total, t, com, com_vel)
