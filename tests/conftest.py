@@ -6,11 +6,11 @@ import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; before mujoco is imported
 
-import numpy as np  # noqa: E402
-from hypothesis import settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
+import numpy as np
+from hypothesis import settings
+from hypothesis import strategies as st
 
-from lipgym.lip import PiecewisePolynomial  # noqa: E402
+from lipgym.lip import PiecewisePolynomial
 
 settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
 settings.load_profile("ci")
