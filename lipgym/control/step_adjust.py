@@ -81,6 +81,7 @@ class StepAdjustConfig:
     max_backward: float = 0.10
     max_outward: float = 0.12
     max_inward: float = 0.04
+    residual: str = "plan"
 
     def __post_init__(self) -> None:
         for name in (
@@ -120,6 +121,7 @@ class StepAdjuster:
         self.n_adjustments = 0
         self.shifts: dict[int, NDArray[np.float64]] = {}
         self._base: dict[int, NDArray[np.float64]] = {}
+        self._residual: NDArray[np.float64] | None = None
 
     # ------------------------------------------------------------------ the constraint
     def _sensitivity(self, t: float, t_land: float) -> float:
@@ -160,7 +162,9 @@ class StepAdjuster:
         fwd = min(max(fwd, -cfg.max_backward), cfg.max_forward)
         out_sign = 1.0 if step.side == 0 else -1.0  # left foot: outward is +y in its frame
         lat_out = min(max(out_sign * lat, -cfg.max_inward), cfg.max_outward)
-        total = r @ np.array([fwd, out_sign * lat_out])
+        clipped = r @ np.array([fwd, out_sign * lat_out])
+        self._residual = (total - clipped) * s / max(cfg.gain, 1e-9)
+        total = clipped
         # keep the feet apart: lateral distance from the stance foot >= min_foot_separation
         stance = plan.placements[idx - 1]
         r_s = _rot(stance.yaw)
@@ -188,6 +192,8 @@ class StepAdjuster:
         if float(np.hypot(*change)) < max(self.config.deadband, 1e-9):
             return False
         planner.shift_footstep(idx, float(change[0]), float(change[1]), t)
+        if self.config.residual == "stabilizer" and self._residual is not None:
+            com_vel = com_vel - self.gait.omega * self._residual
         planner.replan(t, com, com_vel)
         self.last_shift = change
         self.shifts[gid] = total.copy()

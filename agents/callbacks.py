@@ -1,0 +1,113 @@
+"""SB3 callbacks for lipgym training: atomic checkpoints and walking metrics in TensorBoard."""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
+
+from agents.checkpoints import save_checkpoint
+
+__all__ = [
+    "AtomicCheckpointCallback",
+    "FixedSeedEvalCallback",
+    "SaveVecNormalizeCallback",
+    "WalkMetricsCallback",
+]
+
+
+class FixedSeedEvalCallback(EvalCallback):
+    """An :class:`EvalCallback` that reseeds its env before every evaluation, so each
+    evaluation runs the very same episodes (a fixed scenario)."""
+
+    def __init__(self, eval_seed: int, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.eval_seed = int(eval_seed)
+
+    def _on_step(self) -> bool:
+        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+            self.eval_env.seed(self.eval_seed)
+        return super()._on_step()
+
+
+class AtomicCheckpointCallback(BaseCallback):
+    """Every ``save_freq`` env steps (summed over envs), write ``step_<n>.zip`` and its
+    VecNormalize into ``save_dir`` atomically."""
+
+    def __init__(self, save_freq: int, save_dir: str | Path, verbose: int = 0) -> None:
+        super().__init__(verbose)
+        self.save_freq = max(1, int(save_freq))
+        self.save_dir = Path(save_dir)
+        self._next = self.save_freq
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps >= self._next:
+            self._next += self.save_freq
+            path, _ = save_checkpoint(self.model, self.save_dir / f"step_{self.num_timesteps}.zip")
+            if self.verbose:
+                print(f"checkpoint {path}")
+        return True
+
+
+class SaveVecNormalizeCallback(BaseCallback):
+    """Used as ``EvalCallback(callback_on_new_best=...)``: save the VecNormalize beside
+    ``best_model.zip`` (atomically, through :func:`save_checkpoint`)."""
+
+    def __init__(self, best_dir: str | Path) -> None:
+        super().__init__(0)
+        self.best_dir = Path(best_dir)
+
+    def _on_step(self) -> bool:
+        save_checkpoint(self.model, self.best_dir / "best_model.zip")
+        return True
+
+
+class WalkMetricsCallback(BaseCallback):
+    """Log the mean of each ``info["reward_terms"]`` entry and walking metrics per rollout:
+    ``reward_terms/<name>``, ``walk/termination_rate``, ``walk/episode_steps``,
+    ``walk/velocity_error``, ``walk/com_error``, ``walk/push_impulse_Ns``."""
+
+    def __init__(self) -> None:
+        super().__init__(0)
+        self._sums: dict[str, float] = defaultdict(float)
+        self._n = 0
+        self._ends = self._terminated = 0
+        self._lengths: list[int] = []
+
+    def _on_step(self) -> bool:
+        for info, done in zip(self.locals["infos"], self.locals["dones"], strict=False):
+            terms = info.get("reward_terms")
+            if terms:
+                self._n += 1
+                for k, v in terms.items():
+                    self._sums[f"reward_terms/{k}"] += v
+                cmd = np.asarray(info.get("command", [0, 0, 0]))[:2]
+                self._sums["walk/velocity_error"] += float(
+                    np.hypot(*(np.asarray(info.get("velocity_avg", cmd)) - cmd))
+                )
+                com, ref = info.get("com"), info.get("com_ref")
+                if com is not None and ref is not None:
+                    self._sums["walk/com_error"] += float(np.hypot(*(com[:2] - ref)))
+                self._sums["walk/push_impulse_Ns"] += float(info.get("push_impulse_Ns", 0.0))
+            if done:
+                self._ends += 1
+                if info.get("termination"):
+                    self._terminated += 1
+                ep = info.get("episode")
+                if ep:
+                    self._lengths.append(int(ep["l"]))
+        return True
+
+    def _on_rollout_end(self) -> None:
+        if self._n:
+            for k, v in self._sums.items():
+                self.logger.record(k, v / self._n)
+        if self._ends:
+            self.logger.record("walk/termination_rate", self._terminated / self._ends)
+        if self._lengths:
+            self.logger.record("walk/episode_steps", float(np.mean(self._lengths)))
+        self._sums.clear()
+        self._n = self._ends = self._terminated = 0
+        self._lengths = []

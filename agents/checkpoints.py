@@ -1,0 +1,150 @@
+"""Atomic checkpoint writes and checked loading of SB3 models with their VecNormalize.
+
+A checkpoint is ``<name>.zip`` (the SB3 model, optimizer state included) and
+``<name>_vecnormalize.pkl`` beside it; the run directory's ``config.json`` holds the env id and
+config they were trained with. Every file is written to a temporary name and renamed, so a
+kill never leaves a half-written checkpoint.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import pickle
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3 import PPO, SAC
+from stable_baselines3.common.base_class import BaseAlgorithm
+from stable_baselines3.common.vec_env import VecNormalize
+
+__all__ = [
+    "ALGOS",
+    "CheckpointError",
+    "atomic_write_json",
+    "find_checkpoint",
+    "load_model",
+    "load_vecnormalize",
+    "save_checkpoint",
+]
+
+ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC}
+
+
+class CheckpointError(ValueError):
+    """A checkpoint that cannot be used: missing, corrupt, or made for another env."""
+
+
+def _atomic(path: Path, write) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+
+
+def atomic_write_json(path: str | Path, obj: Any) -> None:
+    """Write ``obj`` as JSON to ``path`` atomically."""
+
+    def write(tmp: str) -> None:
+        with open(tmp, "w") as fh:
+            json.dump(obj, fh, indent=2, default=str)
+
+    _atomic(Path(path), write)
+
+
+def save_checkpoint(model: BaseAlgorithm, path: str | Path) -> tuple[Path, Path | None]:
+    """Save ``model`` to ``path`` (.zip) and its VecNormalize beside it, both atomically."""
+    path = Path(path)
+    if path.suffix != ".zip":
+        path = path.with_suffix(".zip")
+
+    def write_model(tmp: str) -> None:
+        model.save(tmp)  # SB3 appends .zip to names without it
+        if os.path.exists(tmp + ".zip"):
+            os.replace(tmp + ".zip", tmp)
+
+    _atomic(path, write_model)
+    venv = model.get_vec_normalize_env()
+    norm_path = None
+    if venv is not None:
+        norm_path = path.with_name(path.stem + "_vecnormalize.pkl")
+        _atomic(norm_path, venv.save)
+    return path, norm_path
+
+
+def find_checkpoint(path: str | Path) -> Path:
+    """The model zip for a run directory (its final model, else its best, else its latest
+    checkpoint) or a zip path as given."""
+    p = Path(path)
+    if p.is_file():
+        return p
+    if not p.exists():
+        raise CheckpointError(f"checkpoint {p} does not exist")
+    for cand in (p / "final_model.zip", p / "best" / "best_model.zip"):
+        if cand.exists():
+            return cand
+    ckpts = sorted((p / "checkpoints").glob("*.zip"), key=lambda q: q.stat().st_mtime)
+    if ckpts:
+        return ckpts[-1]
+    raise CheckpointError(f"no model found in {p} (final_model.zip, best/, checkpoints/)")
+
+
+def run_dir_of(model_path: Path) -> Path:
+    """The run directory holding ``config.json`` for a model zip."""
+    for parent in (model_path.parent, model_path.parent.parent):
+        if (parent / "config.json").exists():
+            return parent
+    raise CheckpointError(f"no config.json beside {model_path} or in its parent directory")
+
+
+def load_model(path: str | Path, algo: str | None = None, **kwargs: Any) -> BaseAlgorithm:
+    """Load an SB3 model zip, naming the file in any error."""
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    if not zipfile.is_zipfile(path):
+        raise CheckpointError(f"checkpoint {path} is not a valid SB3 zip (corrupt or truncated)")
+    if algo is None:
+        cfg = json.loads((run_dir_of(path) / "config.json").read_text())
+        algo = cfg["algo"]
+    if algo not in ALGOS:
+        raise CheckpointError(f"unknown algo {algo!r} for {path}; known: {sorted(ALGOS)}")
+    try:
+        return ALGOS[algo].load(path, **kwargs)
+    except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, RuntimeError) as exc:
+        raise CheckpointError(f"cannot load checkpoint {path}: {exc}") from exc
+    except ValueError as exc:  # SB3: observation/action space mismatch with the given env
+        raise CheckpointError(f"checkpoint {path} does not fit this env: {exc}") from exc
+
+
+def vecnormalize_path(model_path: Path) -> Path:
+    """Where the VecNormalize of a model zip lives."""
+    beside = model_path.with_name(model_path.stem + "_vecnormalize.pkl")
+    if beside.exists():
+        return beside
+    legacy = model_path.parent / "vecnormalize.pkl"
+    return legacy if legacy.exists() else beside
+
+
+def load_vecnormalize(model_path: Path, venv) -> VecNormalize | None:
+    """The VecNormalize saved with ``model_path`` wrapped around ``venv``, frozen for evaluation
+    (``training=False``, ``norm_reward=False``), or None if the model was trained without one."""
+    p = vecnormalize_path(Path(model_path))
+    if not p.exists():
+        return None
+    try:
+        vn = VecNormalize.load(str(p), venv)
+    except (EOFError, pickle.UnpicklingError, AttributeError) as exc:
+        raise CheckpointError(f"cannot load VecNormalize {p}: {exc}") from exc
+    except (ValueError, AssertionError) as exc:
+        raise CheckpointError(f"VecNormalize {p} does not fit this env: {exc}") from exc
+    vn.training = False
+    vn.norm_reward = False
+    return vn

@@ -1,0 +1,18 @@
+# SAC for the residual policy (rl-zoo3 format; see agents/ppo.yml).
+lipgym/G1WalkPush-v0: &residual
+  n_envs: 2
+  n_timesteps: !!float 5e5
+  policy: 'MlpPolicy'
+  normalize: "{'norm_obs': True, 'norm_reward': False}"
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  batch_size: 256
+  learning_starts: 5000
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 1
+  policy_kwargs: "dict(log_std_init=-3.0, net_arch=[256, 256])"
+
+lipgym/G1Walk-v0:
+  <<: *residual

@@ -1,0 +1,274 @@
+"""Train a residual policy on top of the analytical walking controller with stable-baselines3.
+
+    python train.py [--env lipgym/G1WalkPush-v0] [--algo ppo|sac] [--total-timesteps N]
+        [--n-envs N] [--seed S] [--run-dir DIR] [--resume RUN_DIR] [--env-kwargs JSON|k=v ...]
+
+The run directory holds ``config.json`` (every setting, package versions, git commit),
+``checkpoints/`` (``step_<n>.zip`` + ``step_<n>_vecnormalize.pkl``), ``best/`` (the best model on
+the fixed evaluation scenario and its VecNormalize), ``final_model.zip`` and
+``final_model_vecnormalize.pkl``, and TensorBoard logs in ``tb/``. Every write is atomic; Ctrl-C
+saves a final checkpoint. ``--resume RUN_DIR`` continues the step count and optimizer state.
+"""
+
+from __future__ import annotations
+
+import argparse
+import ast
+import dataclasses
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import lipgym
+from agents.callbacks import (
+    AtomicCheckpointCallback,
+    FixedSeedEvalCallback,
+    SaveVecNormalizeCallback,
+    WalkMetricsCallback,
+)
+from agents.checkpoints import (
+    ALGOS,
+    CheckpointError,
+    atomic_write_json,
+    find_checkpoint,
+    load_model,
+    save_checkpoint,
+    vecnormalize_path,
+)
+from agents.hyperparams import load_hyperparams
+from lipgym.envs import make_config
+
+DEFAULT_ENV = "lipgym/G1WalkPush-v0"
+EVAL_OVERRIDES = {"vx_range": (0.25, 0.25), "vy_range": (0.0, 0.0), "yaw_rate_range": (0.0, 0.0)}
+
+
+def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
+    """``--env-kwargs '{"residual_scale": 0.05}'`` or ``--env-kwargs residual_scale=0.05``."""
+    if not items:
+        return {}
+    if len(items) == 1 and items[0].lstrip().startswith("{"):
+        out = json.loads(items[0])
+    else:
+        out = {}
+        for item in items:
+            if "=" not in item:
+                raise ValueError(f"--env-kwargs item {item!r} is not key=value")
+            k, v = item.split("=", 1)
+            low = v.strip().lower()
+            if low in ("true", "false"):
+                out[k] = low == "true"
+            else:
+                try:
+                    out[k] = ast.literal_eval(v)
+                except (ValueError, SyntaxError):
+                    out[k] = v
+    return {k: tuple(v) if isinstance(v, list) else v for k, v in out.items()}
+
+
+def _git_commit() -> str | None:
+    try:
+        return subprocess.run(
+            ["git", "rev-parse", "HEAD"],
+            capture_output=True,
+            text=True,
+            check=True,
+            cwd=Path(__file__).resolve().parent,
+        ).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return None
+
+
+def _versions() -> dict[str, str]:
+    import mujoco
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "lipgym": lipgym.__version__,
+        "numpy": np.__version__,
+        "gymnasium": gym.__version__,
+        "mujoco": mujoco.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+    }
+
+
+def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], subproc: bool):
+    """``n_envs`` Monitor-wrapped envs (SubprocVecEnv when ``subproc``), seeded seed..seed+n−1."""
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+
+    cls = SubprocVecEnv if subproc and n_envs > 1 else DummyVecEnv
+    kwargs = {"start_method": "fork"} if cls is SubprocVecEnv else None
+    return sb3_make_vec_env(
+        env_id,
+        n_envs=n_envs,
+        seed=seed,
+        env_kwargs=env_kwargs,
+        vec_env_cls=cls,
+        vec_env_kwargs=kwargs,
+    )
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
+    p.add_argument("--algo", default="ppo", choices=sorted(ALGOS))
+    p.add_argument("--total-timesteps", type=int, default=None, help="default: the YAML's")
+    p.add_argument("--n-envs", type=int, default=os.cpu_count() or 1)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--run-dir", default=None, help="default runs/<algo>-<env>-<time>")
+    p.add_argument("--resume", default=None, help="continue the run in this directory")
+    p.add_argument("--env-kwargs", nargs="*", default=None, help="JSON or key=value items")
+    p.add_argument("--conf-file", default=None, help="hyperparameters (default agents/<algo>.yml)")
+    p.add_argument("--checkpoint-freq", type=int, default=50_000, help="env steps")
+    p.add_argument("--eval-freq", type=int, default=25_000, help="env steps")
+    p.add_argument("--eval-episodes", type=int, default=3)
+    p.add_argument("--no-subproc", action="store_true", help="DummyVecEnv instead of Subproc")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--device", default="cpu")
+    return p
+
+
+def main(argv: list[str] | None = None) -> Path:
+    args = build_parser().parse_args(argv)
+    from stable_baselines3.common.callbacks import CallbackList
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    resume_from = None
+    if args.resume:
+        run_dir = Path(args.resume)
+        cfg_path = run_dir / "config.json"
+        if not cfg_path.exists():
+            raise CheckpointError(f"--resume {run_dir}: no config.json there")
+        saved = json.loads(cfg_path.read_text())
+        resume_from = find_checkpoint(run_dir)
+        env_id, algo = saved["env"], saved["algo"]
+        env_kwargs = parse_env_kwargs([json.dumps(saved["env_kwargs"])])
+        seed, n_envs = saved["seed"], saved["n_envs"]
+        hp = saved["hyperparams"]
+        total = args.total_timesteps or saved["total_timesteps"]
+    else:
+        env_id, algo, seed, n_envs = args.env, args.algo, args.seed, args.n_envs
+        env_kwargs = parse_env_kwargs(args.env_kwargs)
+        hp = load_hyperparams(algo, env_id, args.conf_file)
+        total = args.total_timesteps or hp["n_timesteps"]
+        stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
+        default = Path("runs") / f"{algo}-{env_id.split('/')[-1]}-{stamp}"
+        run_dir = Path(args.run_dir) if args.run_dir else default
+    gym.spec(env_id)  # a wrong id fails here, before any process starts
+    base = gym.spec(env_id).kwargs or {}
+    full_cfg = make_config(None, **{**base, **env_kwargs})  # validates every override
+    run_dir.mkdir(parents=True, exist_ok=True)
+    config = (
+        saved
+        if resume_from is not None
+        else {
+            "env": env_id,
+            "algo": algo,
+            "seed": seed,
+            "n_envs": n_envs,
+            "total_timesteps": total,
+            "env_kwargs": env_kwargs,
+            "env_config": dataclasses.asdict(full_cfg),
+            "hyperparams": hp,
+            "versions": _versions(),
+            "git_commit": _git_commit(),
+            "command": [sys.executable, *sys.argv] if argv is None else ["train.py", *argv],
+            "started": datetime.datetime.now().isoformat(timespec="seconds"),
+        }
+    )
+    if resume_from is not None:
+        config.setdefault("resumed", []).append(
+            {"from": str(resume_from), "at": datetime.datetime.now().isoformat(timespec="seconds")}
+        )
+        config["total_timesteps"] = total
+    atomic_write_json(run_dir / "config.json", config)
+
+    venv = make_vec_env(env_id, n_envs, seed, env_kwargs, subproc=not args.no_subproc)
+    eval_kwargs = {**env_kwargs, **EVAL_OVERRIDES}
+    eval_env = make_vec_env(env_id, 1, seed + 10_000, eval_kwargs, subproc=False)
+    norm = hp.get("normalize")
+    if resume_from is not None:
+        npath = vecnormalize_path(resume_from)
+        if norm and npath.exists():
+            venv = VecNormalize.load(str(npath), venv)
+            venv.training = True
+        model = load_model(resume_from, algo, env=venv, device=args.device)
+        print(f"resuming {resume_from} at {model.num_timesteps} steps")
+    else:
+        if norm:
+            venv = VecNormalize(venv, gamma=hp["algo_kwargs"].get("gamma", 0.99), **norm)
+        model = ALGOS[algo](
+            hp["policy"],
+            venv,
+            seed=seed,
+            verbose=0,
+            device=args.device,
+            tensorboard_log=str(run_dir / "tb"),
+            **hp["algo_kwargs"],
+        )
+    if norm:
+        eval_env = VecNormalize(
+            eval_env,
+            training=False,
+            norm_reward=False,
+            **{k: v for k, v in norm.items() if k != "norm_reward"},
+        )
+    per_env = max(1, n_envs)
+    callbacks = CallbackList(
+        [
+            AtomicCheckpointCallback(args.checkpoint_freq, run_dir / "checkpoints"),
+            FixedSeedEvalCallback(
+                seed + 10_000,
+                eval_env,
+                best_model_save_path=None,
+                n_eval_episodes=args.eval_episodes,
+                eval_freq=max(1, args.eval_freq // per_env),
+                log_path=str(run_dir / "eval"),
+                deterministic=True,
+                callback_on_new_best=SaveVecNormalizeCallback(run_dir / "best"),
+                verbose=0,
+            ),
+            WalkMetricsCallback(),
+        ]
+    )
+    remaining = max(0, total - model.num_timesteps)
+    t0 = time.perf_counter()
+    interrupted = False
+    try:
+        model.learn(
+            total_timesteps=remaining,
+            callback=callbacks,
+            reset_num_timesteps=resume_from is None,
+            progress_bar=not args.no_progress,
+            tb_log_name="run",
+        )
+    except KeyboardInterrupt:
+        interrupted = True
+        print("interrupted: saving a final checkpoint")
+    finally:
+        path, _ = save_checkpoint(model, run_dir / "final_model.zip")
+        config["finished"] = datetime.datetime.now().isoformat(timespec="seconds")
+        config["num_timesteps"] = int(model.num_timesteps)
+        config["wall_time_s"] = config.get("wall_time_s", 0.0) + time.perf_counter() - t0
+        config["interrupted"] = interrupted
+        atomic_write_json(run_dir / "config.json", config)
+        venv.close()
+        eval_env.close()
+    print(f"saved {path} ({model.num_timesteps} steps) in {run_dir}")
+    return run_dir
+
+
+if __name__ == "__main__":
+    main()
