@@ -9,7 +9,7 @@ an optional touch-down depth ``d`` below the ground.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -64,6 +64,7 @@ class SwingTrajectory:
     height: float
     depth: float
     t_z0: float
+    _rows: list | None = field(default=None, repr=False, compare=False)
 
     @classmethod
     def between(
@@ -96,19 +97,28 @@ class SwingTrajectory:
     def evaluate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(pose, rate)``: (x, y, z, yaw) and their time derivatives at ``t`` (clamped)."""
         tc = min(max(float(t), self.t_lift), self.t_land)
-        p, v, _ = _poly(self.xy_yaw, tc - self.t_lift)
-        if not self.t_lift <= t <= self.t_land:
-            v = np.zeros(3)
+        tau = tc - self.t_lift
+        inside = self.t_lift <= t <= self.t_land
+        rows = self._rows
+        if rows is None:
+            rows = self.xy_yaw.T.tolist()
+            object.__setattr__(self, "_rows", rows)
+        pos, vel = [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]
+        for k, c in enumerate(rows):  # plain-float Horner: this runs every control tick
+            p = c[5]
+            v = 5.0 * c[5]
+            for i in (4, 3, 2, 1):
+                p = p * tau + c[i]
+                v = v * tau + i * c[i]
+            p = p * tau + c[0]
+            pos[3 if k == 2 else k] = p
+            vel[3 if k == 2 else k] = v if inside else 0.0
         T = self.t_land - self.t_z0
         u = (tc - self.t_z0) / T
         s = u * (1.0 - u)
-        z = 64.0 * self.height * s**3 - self.depth * u**3 * (10 - 15 * u + 6 * u**2)
-        dz = (
-            64.0 * self.height * 3 * s**2 * (1 - 2 * u) - self.depth * 30 * u**2 * (1 - u) ** 2
-        ) / T
-        if not self.t_lift <= t <= self.t_land:
-            dz = 0.0
-        return (
-            np.array([p[0], p[1], z, p[2]]),
-            np.array([v[0], v[1], dz, v[2]]),
-        )
+        pos[2] = 64.0 * self.height * s**3 - self.depth * u**3 * (10 - 15 * u + 6 * u**2)
+        if inside:
+            vel[2] = (
+                64.0 * self.height * 3 * s**2 * (1 - 2 * u) - self.depth * 30 * u**2 * (1 - u) ** 2
+            ) / T
+        return np.array(pos), np.array(vel)
