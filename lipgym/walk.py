@@ -323,16 +323,21 @@ def plot_walk(result: WalkResult, path: str) -> None:
         ax.set_xlabel("time (s)")
     ax = fig.add_subplot(gs[2, :])
     feet = s["feet"]
+    from matplotlib.patches import Rectangle
+
     for side, color in ((0, "tab:green"), (1, "tab:purple")):
         on = feet[:, side, 2] <= 1e-6
-        ax.plot(feet[on, side, 0], feet[on, side, 1], ".", ms=2, color=color)
+        for x, y in np.unique(np.round(feet[on, side, :2], 3), axis=0):  # sole outlines
+            ax.add_patch(
+                Rectangle((x - 0.085, y - 0.03), 0.17, 0.06, fill=False, ec=color, lw=0.8)
+            )
     ax.plot(s["com_ref"][:, 0], s["com_ref"][:, 1], "k-", lw=1, label="CoM plan")
     ax.plot(s["com"][:, 0], s["com"][:, 1], color="tab:blue", lw=0.8, label="CoM measured")
     ax.plot(s["zmp"][:, 0], s["zmp"][:, 1], color="tab:red", lw=0.4, alpha=0.6, label="ZMP")
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (m)")
     ax.set_ylabel("y (m)")
-    ax.set_title("footprints (sole centres in stance: left green, right purple)")
+    ax.set_title("footprints (soles in stance: left green, right purple)")
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
     fig.suptitle(
