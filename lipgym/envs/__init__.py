@@ -5,6 +5,12 @@ Registered ids (``import lipgym`` registers them):
 - ``lipgym/G1Walk-v0``: flat ground, a velocity command per episode, 50 Hz, 1000 steps.
 - ``lipgym/G1WalkPush-v0``: the same with random pushes, domain randomization (friction, link
   masses, torso mass, PD gains), one-tick actuator latency and observation noise.
+
+``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
+``max_episode_steps``, which Gymnasium itself takes for a ``TimeLimit`` wrapper (it truncates
+there all the same). Rendering: ``"rgb_array"`` works offscreen (``MUJOCO_GL=egl``); ``"human"``
+needs a display, so Gymnasium's ``check_env`` needs ``skip_render_check=True`` on a headless
+machine (it makes an env of every declared render mode).
 """
 
 from __future__ import annotations

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -23,7 +24,10 @@ __all__ = [
 
 
 def _range(name: str, value: tuple[float, float], lo: float, hi: float) -> None:
-    a, b = value
+    try:
+        a, b = (float(v) for v in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a (min, max) pair of numbers, got {value!r}") from None
     if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
         raise ValueError(
             f"{name} must be a (min, max) pair with {lo} <= min <= max <= {hi}, got {value}"
@@ -31,8 +35,15 @@ def _range(name: str, value: tuple[float, float], lo: float, hi: float) -> None:
 
 
 def _in(name: str, value: float, lo: float, hi: float) -> None:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
     if not (math.isfinite(value) and lo <= value <= hi):
         raise ValueError(f"{name} must be in [{lo}, {hi}], got {value}")
+
+
+def _bool(name: str, value: object) -> None:
+    if not isinstance(value, bool):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -63,6 +74,8 @@ class RewardWeights:
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
+            if isinstance(v, bool) or not isinstance(v, numbers.Real):
+                raise ValueError(f"reward {f.name} must be a number, got {v!r}")
             if f.name.endswith("_scale"):
                 if not (math.isfinite(v) and v > 0):
                     raise ValueError(f"reward {f.name} must be finite and > 0, got {v}")
@@ -85,8 +98,9 @@ class PerturbationConfig:
         torso_mass_offset_range: extra mass on the torso (kg).
         kp_scale_range: scale of the leg position gains (and of the damping with them).
         latency: one control tick of actuator latency (the ctrl applied is the previous tick's).
-        terrain: ``"flat"`` or ``"rough"`` (a heightfield).
-        rough_amplitude: peak height of the rough heightfield (m).
+        terrain: ``"flat"`` or ``"rough"``: a heightfield floor of smooth random bumps, new every
+            episode, flat around the start (:class:`lipgym.envs.perturbations.RoughTerrain`).
+        rough_amplitude: peak height of the rough heightfield (m), bumps in ±amplitude.
         randomize: master switch of the per-episode randomization above.
     """
 
@@ -105,6 +119,8 @@ class PerturbationConfig:
     rough_amplitude: float = 0.02
 
     def __post_init__(self) -> None:
+        for name in ("push", "randomize", "latency"):
+            _bool(name, getattr(self, name))
         _range("push_impulse_range", self.push_impulse_range, 0.0, 100.0)
         _range("push_angle_range", self.push_angle_range, -2 * math.pi, 2 * math.pi)
         _range("push_interval_range", self.push_interval_range, 0.1, 1000.0)
@@ -132,7 +148,9 @@ class WalkEnvConfig:
         plan_step_scale: next-footstep offset per unit action for ``action="plan"`` (m).
         vx_range, vy_range, yaw_rate_range: command sampled per episode (m/s, m/s, rad/s).
         control_dt: environment step (s), 50 Hz by default.
-        max_episode_steps: truncation length.
+        max_episode_steps: truncation length. (``gym.make(id, max_episode_steps=N)`` does not set
+            it: Gymnasium takes that argument for its own ``TimeLimit`` wrapper, which truncates
+            at ``N``; set the field with ``config=WalkEnvConfig(max_episode_steps=N)``.)
         obs_noise: standard deviation scale of the observation noise (0: none).
         min_pelvis_height: terminate below this (m).
         max_tilt: terminate when the pelvis tilts more than this (rad).
@@ -164,6 +182,13 @@ class WalkEnvConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
     def __post_init__(self) -> None:
+        for name, kind in (
+            ("reward", RewardWeights),
+            ("perturbation", PerturbationConfig),
+            ("controller", ControllerConfig),
+        ):
+            if not isinstance(getattr(self, name), kind):
+                raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         if self.prior not in ("plan", "none"):
             raise ValueError(f"prior must be 'plan' or 'none', got {self.prior!r}")
         if self.action not in ("joint", "plan"):
@@ -184,7 +209,11 @@ class WalkEnvConfig:
                 f"control_dt ({self.control_dt}) must be a multiple of the controller's "
                 f"control_dt ({self.controller.control_dt})"
             )
-        if not (isinstance(self.max_episode_steps, int) and self.max_episode_steps >= 1):
+        if not (
+            isinstance(self.max_episode_steps, int)
+            and not isinstance(self.max_episode_steps, bool)
+            and self.max_episode_steps >= 1
+        ):
             raise ValueError(f"max_episode_steps must be an int >= 1, got {self.max_episode_steps}")
         _in("obs_noise", self.obs_noise, 0.0, 10.0)
         _in("min_pelvis_height", self.min_pelvis_height, 0.0, 1.0)

@@ -19,6 +19,9 @@ x forward along the heading). Plan quantities are errors against the analytical 
 | ``zmp_preview`` | 6 | ZMP reference now, +0.2 s, +0.4 s, relative to the CoM (m), heading frame |
 | ``next_footsteps`` | 6 | next two footsteps relative to the pelvis: x, y (m), yaw (rad) |
 | ``zmp_error`` | 2 | measured ZMP − reference (m), heading frame (0 when unloaded) |
+
+Every entry is clipped to its block's ``BOUNDS`` (the observation space's finite limits): far
+beyond anything a walk that has not terminated produces, so clipping never acts on a live walk.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["NOISE_SCALE", "ObservationLayout"]
+__all__ = ["BOUNDS", "NOISE_SCALE", "ObservationLayout"]
 
 #: Per-block standard deviation of the observation noise at ``obs_noise = 1``.
 NOISE_SCALE = {
@@ -39,6 +42,24 @@ NOISE_SCALE = {
     "com_error": 0.005,
     "dcm_error": 0.005,
     "zmp_error": 0.01,
+}
+
+#: Per-block bound ``b``: the block's entries lie in ``[−b, b]`` (observation space limits).
+BOUNDS = {
+    "gravity": 1.0,
+    "base_ang_vel": 100.0,
+    "base_lin_vel": 50.0,
+    "joint_pos": 10.0,
+    "joint_vel": 200.0,
+    "last_action": 1.0,
+    "phase": 1.0,
+    "contact_plan": 1.0,
+    "command": 5.0,
+    "com_error": 50.0,
+    "dcm_error": 50.0,
+    "zmp_preview": 50.0,
+    "next_footsteps": 50.0,
+    "zmp_error": 50.0,
 }
 
 
@@ -87,6 +108,13 @@ class ObservationLayout:
         for name, sl in self.slices.items():
             std[sl] = NOISE_SCALE.get(name, 0.0)
         return std
+
+    def bounds(self) -> np.ndarray:
+        """Per-entry bound (the observation space is ``[−bounds, bounds]``)."""
+        b = np.zeros(self.size)
+        for name, sl in self.slices.items():
+            b[sl] = BOUNDS[name]
+        return b
 
     def table(self) -> str:
         """A names ↔ slices table (markdown)."""

@@ -9,12 +9,18 @@ footstep (``plan_step_scale`` per unit) applied through :meth:`GaitPlanner.shift
 C¹ replan, so the CoM reference stays the bounded solution. With ``prior="none"`` the action is
 the leg joint target around the nominal crouch; the plan still runs for the observation and the
 reward.
+
+With ``terrain="rough"`` the simulation's floor is a heightfield (:class:`RoughTerrain`, new bumps
+every episode from the env's RNG); the controller still plans on flat ground at z = 0.
 """
 
 from __future__ import annotations
 
 import collections
+import copy
 import math
+import os
+import sys
 from typing import Any, ClassVar
 
 import gymnasium as gym
@@ -26,7 +32,7 @@ from lipgym.control import AnalyticalController
 from lipgym.control.controller import ControlOutput, pelvis_tilt
 from lipgym.envs.config import WalkEnvConfig, make_config
 from lipgym.envs.observation import ObservationLayout
-from lipgym.envs.perturbations import DomainRandomizer, PushSchedule
+from lipgym.envs.perturbations import DomainRandomizer, PushSchedule, RoughTerrain
 from lipgym.envs.reward import reward_terms
 from lipgym.gait import Command
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
@@ -73,9 +79,14 @@ class G1WalkEnv(gym.Env):
         self.render_mode = render_mode
         self.metadata = {**self.metadata, "render_fps": round(1.0 / cfg.control_dt)}
         self.robot = load_model(G1) if robot is None else robot
-        import copy
-
-        self.model = copy.deepcopy(self.robot.model)  # the simulation's (randomized) copy
+        self.terrain: RoughTerrain | None = None
+        if cfg.perturbation.terrain == "rough":
+            self.terrain = RoughTerrain(
+                self.robot, cfg.perturbation.rough_amplitude, half_extent=self._terrain_extent()
+            )
+            self.model = self.terrain.model  # the simulation's (randomized) model
+        else:
+            self.model = copy.deepcopy(self.robot.model)  # the simulation's (randomized) copy
         self.data = mujoco.MjData(self.model)
         self.controller = AnalyticalController(self.robot, cfg.controller)
         self.n_ticks = round(cfg.control_dt / cfg.controller.control_dt)
@@ -84,8 +95,12 @@ class G1WalkEnv(gym.Env):
         self.action_size = 12 if cfg.action == "joint" else 4
         self.layout = ObservationLayout.for_action(self.action_size)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.action_size,), dtype=np.float32)
+        self._obs_bound = self.layout.bounds()
         self.observation_space = gym.spaces.Box(
-            -np.inf, np.inf, (self.layout.size,), dtype=np.float32
+            -self._obs_bound.astype(np.float32),
+            self._obs_bound.astype(np.float32),
+            (self.layout.size,),
+            dtype=np.float32,
         )
         self._slices = self.layout.slices
         self._noise_std = self.layout.noise_std() * cfg.obs_noise
@@ -99,6 +114,7 @@ class G1WalkEnv(gym.Env):
         self._limits = np.concatenate([leg.torque_limits for leg in self.robot.legs])
         self._renderer = None
         self._viewer = None
+        self._hfield_stale = False
         self._out: ControlOutput | None = None
         self.command = Command()
         self._steps = 0
@@ -108,6 +124,12 @@ class G1WalkEnv(gym.Env):
         self._com_hist: collections.deque = collections.deque()
         self._step_offset = np.zeros(2)
         self._step_index = -1
+
+    def _terrain_extent(self) -> float:
+        """Half size (m) of the rough terrain: the farthest an episode can walk, plus margin."""
+        cfg = self.config
+        speed = max(abs(v) for v in (*cfg.vx_range, *cfg.vy_range))
+        return float(min(max(speed * cfg.max_episode_steps * cfg.control_dt + 3.0, 5.0), 30.0))
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -125,6 +147,9 @@ class G1WalkEnv(gym.Env):
                 float(rng.uniform(*cfg.vy_range)),
                 float(rng.uniform(*cfg.yaw_rate_range)),
             )
+        if self.terrain is not None:
+            self.terrain.regenerate(rng)
+            self._hfield_stale = self._renderer is not None
         dr = self.randomizer.apply(rng)
         mujoco.mj_resetData(self.model, self.data)
         reset_to_crouch(self.model, self.data, self.robot, rng=rng, noise=cfg.init_noise)
@@ -132,6 +157,10 @@ class G1WalkEnv(gym.Env):
         for _ in range(round(cfg.settle_time / self.model.opt.timestep)):
             mujoco.mj_step(self.model, self.data)
         self.controller.reset(self.data, self.command)
+        # the controller's reset ran mj_forward with the *nominal* model on the sim's data:
+        # recompute the derived quantities (contacts, CoM, floor pose) with the sim's model, as
+        # every mj_step does, so the first observation sees the same world as the later ones
+        mujoco.mj_forward(self.model, self.data)
         self.pushes.reset(rng, 0.0)
         self._steps = 0
         self._last_action = np.zeros(self.action_size)
@@ -271,6 +300,7 @@ class G1WalkEnv(gym.Env):
         obs[sl["zmp_error"]] = _rot2(yaw, zm - ref.zmp) if np.all(np.isfinite(zm)) else 0.0
         if self.config.obs_noise > 0:
             obs += self._noise_std * self.np_random.standard_normal(obs.size)
+        np.clip(obs, -self._obs_bound, self._obs_bound, out=obs)
         return obs.astype(np.float32)
 
     # ------------------------------------------------------------------ reward
@@ -322,7 +352,7 @@ class G1WalkEnv(gym.Env):
             termination = "non_foot_contact"
         push = self.pushes.history[-1] if self.pushes.history else None
         extra = {
-            "command": v_cmd.tolist() + [self.command.yaw_rate],
+            "command": np.array([*v_cmd, self.command.yaw_rate]),
             "com": com3.copy(),
             "com_ref": ref.com_pos.copy(),
             "dcm_error": com + vel / om - ref.dcm,
@@ -346,14 +376,36 @@ class G1WalkEnv(gym.Env):
                 from lipgym.render import TrackingRenderer
 
                 self._renderer = TrackingRenderer(self.robot, model=self.model)
+                self._hfield_stale = False
+            if self._hfield_stale:
+                self._upload_hfield()
             return self._renderer.render(self.data)
         if self.render_mode == "human":
             if self._viewer is None:
+                if sys.platform.startswith("linux") and not (
+                    os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+                ):  # GLFW would abort the whole interpreter
+                    raise RuntimeError('render_mode="human" needs a display (none is set)')
                 import mujoco.viewer
 
                 self._viewer = mujoco.viewer.launch_passive(self.model, self.data)
             self._viewer.sync()
         return None
+
+    def _upload_hfield(self) -> None:
+        """Send the new heightfield to the renderer's GPU context (else: a new renderer)."""
+        r = self._renderer.renderer
+        ctx, gl = getattr(r, "_mjr_context", None), getattr(r, "_gl_context", None)
+        if ctx is not None and self.terrain is not None:
+            if gl is not None:
+                gl.make_current()
+            mujoco.mjr_uploadHField(self.model, ctx, self.terrain.hfield_id)
+        else:
+            from lipgym.render import TrackingRenderer
+
+            self._renderer.close()
+            self._renderer = TrackingRenderer(self.robot, model=self.model)
+        self._hfield_stale = False
 
     def close(self) -> None:
         if self._renderer is not None:
@@ -362,3 +414,4 @@ class G1WalkEnv(gym.Env):
         if self._viewer is not None:
             self._viewer.close()
             self._viewer = None
+        self._hfield_stale = False

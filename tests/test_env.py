@@ -1,0 +1,725 @@
+"""The Gymnasium environments: registration, API checkers, zero action = the plan-only controller,
+determinism, observation layout, reward terms, termination, action checks, rendering, plan
+actions and zero-action survival. Pushes, randomization and rough terrain:
+``tests/test_env_perturbations.py``."""
+
+from __future__ import annotations
+
+import math
+import os
+import re
+import subprocess
+import sys
+import warnings
+
+import gymnasium as gym
+import mujoco
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+from gymnasium.utils.passive_env_checker import env_render_passive_checker
+from gymnasium.utils.seeding import np_random
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import lipgym
+from lipgym.control import AnalyticalController
+from lipgym.envs import ENV_IDS, G1WalkEnv, WalkEnvConfig, make_config
+from lipgym.envs.reward import TERMS
+from lipgym.gait import Command
+from lipgym.robots import G1, load_model, reset_to_crouch
+
+WALK, PUSH = ENV_IDS
+TRACKING = (
+    "com_tracking",
+    "dcm_tracking",
+    "zmp_tracking",
+    "foot_placement",
+    "velocity_tracking",
+    "upright",
+)
+PENALTIES = ("action_magnitude", "action_rate", "torque")
+
+
+@pytest.fixture(scope="module")
+def robot():
+    return load_model(G1)
+
+
+def make(robot, env_id: str = WALK, **kwargs) -> gym.Env:
+    """``gym.make`` reusing the loaded robot (the env copies its model; the robot is nominal)."""
+    return gym.make(env_id, robot=robot, **kwargs)
+
+
+def zeros(env: gym.Env) -> np.ndarray:
+    return np.zeros(env.action_space.shape, dtype=np.float32)
+
+
+def sim_state(data: mujoco.MjData) -> tuple:
+    return (
+        data.qpos.copy(),
+        data.qvel.copy(),
+        data.act.copy(),
+        data.ctrl.copy(),
+        data.qacc_warmstart.copy(),
+        data.xfrc_applied.copy(),
+        float(data.time),
+    )
+
+
+def assert_same_state(a: tuple, b: tuple) -> None:
+    for x, y in zip(a[:-1], b[:-1], strict=True):
+        np.testing.assert_array_equal(x, y)
+    assert a[-1] == b[-1]
+
+
+# --- 1. registration and overrides ---------------------------------------------------------------
+
+
+def test_registered_after_import_lipgym():
+    assert lipgym.__version__
+    for env_id in ENV_IDS:
+        assert env_id in gym.registry
+    env = gym.make(WALK)  # loads the G1 itself
+    assert isinstance(env.unwrapped, G1WalkEnv)
+    assert env.unwrapped.config == WalkEnvConfig()
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == env.observation_space.shape
+    env.close()
+
+
+def test_push_variant_config(robot):
+    cfg = make(robot, PUSH).unwrapped.config
+    p = cfg.perturbation
+    assert p.push and p.randomize and p.latency
+    assert cfg.obs_noise == 1.0
+    # a flat override merges into the registered perturbation instead of replacing it
+    cfg = make(robot, PUSH, push_impulse_range=(5.0, 5.0)).unwrapped.config
+    assert cfg.perturbation.push_impulse_range == (5.0, 5.0)
+    assert cfg.perturbation.randomize and cfg.perturbation.latency
+    assert not make(robot).unwrapped.config.perturbation.push
+
+
+def test_make_in_fresh_interpreter():
+    code = (
+        "import sys, gymnasium as gym\n"
+        "assert 'lipgym' not in sys.modules\n"
+        "env = gym.make('lipgym:lipgym/G1Walk-v0', residual_scale=0.05)\n"
+        "obs, info = env.reset(seed=0)\n"
+        "env.action_space.seed(0)\n"
+        "obs, r, term, trunc, info = env.step(env.action_space.sample())\n"
+        "print(type(env.unwrapped).__name__, obs.shape[0], env.unwrapped.config.residual_scale,"
+        " term)\n"
+    )
+    env = {**os.environ, "MUJOCO_GL": os.environ.get("MUJOCO_GL", "egl")}
+    res = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env
+    )
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.split() == ["G1WalkEnv", "72", "0.05", "False"]
+
+
+def test_make_overrides_set_config_fields(robot):
+    env = make(
+        robot,
+        residual_scale=0.05,
+        push=True,
+        alive=2.0,
+        push_impulse_range=[3.0, 4.0],  # a list (JSON/CLI) becomes a tuple
+        **{"reward.torque": 0.5, "perturbation.push_duration": 0.2},
+    )
+    cfg = env.unwrapped.config
+    assert cfg.residual_scale == 0.05
+    assert cfg.perturbation.push
+    assert cfg.perturbation.push_impulse_range == (3.0, 4.0)
+    assert cfg.perturbation.push_duration == 0.2
+    assert cfg.reward.alive == 2.0
+    assert cfg.reward.torque == 0.5
+    assert cfg.reward.com_tracking == WalkEnvConfig().reward.com_tracking  # others untouched
+    env.reset(seed=0)
+    _, _, _, _, info = env.step(zeros(env))
+    assert info["reward_terms"]["alive"] == 2.0
+
+
+@pytest.mark.parametrize(
+    ("key", "value", "named"),
+    [
+        ("bogus_option", 1, "bogus_option"),
+        ("reward.nope", 1.0, "reward.nope"),
+        ("residual_scale", 2.0, "residual_scale"),
+        ("residual_scale", "big", "residual_scale"),
+        ("alive", -1.0, "alive"),
+        ("com_scale", 0.0, "com_scale"),
+        ("push_impulse_range", (5.0, 1.0), "push_impulse_range"),
+        ("push_impulse_range", 5.0, "push_impulse_range"),
+        ("push", "yes", "push"),
+        ("terrain", "lava", "terrain"),
+        ("rough_amplitude", 0.5, "rough_amplitude"),
+        ("control_dt", 0.015, "control_dt"),
+        ("vx_range", (0.0, 9.0), "vx_range"),
+        ("prior", "magic", "prior"),
+        ("action", "torque", "action"),
+        ("reward", {"alive": 1.0}, "reward"),
+    ],
+)
+def test_bad_override_raises_value_error_naming_it(robot, key, value, named):
+    with pytest.raises(ValueError, match=re.escape(named)):
+        make(robot, **{key: value})
+
+
+def test_plan_action_needs_plan_prior(robot):
+    with pytest.raises(ValueError, match="prior"):
+        make(robot, prior="none", action="plan")
+
+
+def test_config_max_episode_steps_is_checked():
+    # (gym.make's own max_episode_steps argument is Gymnasium's TimeLimit, not this field)
+    for bad in (0, 2.5, True):
+        with pytest.raises(ValueError, match="max_episode_steps"):
+            make_config(max_episode_steps=bad)
+
+
+# --- 2. API checkers -----------------------------------------------------------------------------
+
+CHECKED = [(WALK, {}), (PUSH, {}), (WALK, {"action": "plan"}), (WALK, {"prior": "none"})]
+
+
+@pytest.mark.parametrize(("env_id", "kwargs"), CHECKED, ids=["walk", "push", "plan", "none"])
+def test_env_checkers_pass_without_warnings(robot, env_id, kwargs):
+    # The render check is left to test_rgb_array_rendering: check_env would also make a
+    # render_mode="human" env, which needs a display.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env = make(robot, env_id, **kwargs)
+        check_env(env.unwrapped, skip_render_check=True)
+        sb3_check_env(env)
+        env.close()
+    assert [str(w.message) for w in caught] == []
+
+
+def test_observation_space_is_finite_and_holds_the_observations(robot):
+    env = make(robot, PUSH)
+    space = env.observation_space
+    assert np.all(np.isfinite(space.low)) and np.all(np.isfinite(space.high))
+    assert space.dtype == np.float32 and env.action_space.dtype == np.float32
+    np.testing.assert_array_equal(env.action_space.low, -1.0)
+    np.testing.assert_array_equal(env.action_space.high, 1.0)
+    obs, _ = env.reset(seed=3)
+    env.action_space.seed(3)
+    assert space.contains(obs)
+    for _ in range(20):
+        obs, *_ = env.step(env.action_space.sample())
+        assert space.contains(obs)
+
+
+def test_human_render_without_display_raises(robot, monkeypatch):
+    if not sys.platform.startswith("linux"):
+        pytest.skip("the display check is Linux-only")  # never skipped on the Linux CI
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    env = make(robot, render_mode="human")
+    env.reset(seed=0)
+    with pytest.raises(RuntimeError, match="display"):
+        env.render()
+
+
+# --- 3. zero action = the analytical controller --------------------------------------------------
+
+
+def _plan_only(robot, data, command, config, steps, n_ticks):
+    """The plain plan-only loop on ``data`` from its current state (a fresh controller)."""
+    ctl = AnalyticalController(robot, config)
+    ctl.reset(data, Command(*command))
+    for _ in range(steps * n_ticks):
+        out = ctl.step(data)
+        data.ctrl[:] = out.ctrl
+        for _ in range(ctl.substeps):
+            mujoco.mj_step(robot.model, data)
+    return ctl
+
+
+@pytest.mark.parametrize("action", ["joint", "plan"])
+def test_zero_action_reproduces_the_analytical_controller_exactly(robot, action):
+    seed, command = 11, (0.25, 0.02, 0.05)
+    steps = 200 if action == "joint" else 100
+    env = make(robot, action=action)
+    u = env.unwrapped
+    cfg, model = u.config, robot.model
+    _, info = env.reset(seed=seed, options={"command": command})
+    np.testing.assert_array_equal(info["command"], command)
+
+    # (a) a second run from a copy of the env's state right after reset
+    copied = mujoco.MjData(model)
+    copied.qpos[:] = u.data.qpos
+    copied.qvel[:] = u.data.qvel
+    copied.act[:] = u.data.act
+    copied.ctrl[:] = u.data.ctrl
+    copied.time = u.data.time
+    copied.qacc_warmstart[:] = u.data.qacc_warmstart  # the solver's warm start is state too
+    # (b) the documented reset procedure, redone with the env's RNG
+    redone = mujoco.MjData(model)
+    rng, _ = np_random(seed)
+    reset_to_crouch(model, redone, robot, rng=rng, noise=cfg.init_noise)
+    redone.ctrl[:] = robot.crouch_ctrl
+    for _ in range(round(cfg.settle_time / model.opt.timestep)):
+        mujoco.mj_step(model, redone)
+    np.testing.assert_array_equal(redone.qpos, u.data.qpos)
+
+    x0 = float(u.data.qpos[0])
+    for _ in range(steps):
+        _, _, terminated, truncated, _ = env.step(zeros(env))
+        assert not (terminated or truncated)
+    for data in (copied, redone):
+        _plan_only(robot, data, command, cfg.controller, steps, u.n_ticks)
+        np.testing.assert_array_equal(data.qpos, u.data.qpos)
+        np.testing.assert_array_equal(data.qvel, u.data.qvel)
+        assert data.time == u.data.time
+    assert u.data.qpos[0] - x0 > 0.15  # it did walk
+
+
+def test_a_residual_changes_the_trajectory(robot):
+    """The zero-action test can fail: any nonzero residual leaves the plan-only trajectory."""
+    env_a, env_b = make(robot), make(robot)
+    env_a.reset(seed=4)
+    env_b.reset(seed=4)
+    a = zeros(env_a)
+    a[3] = 0.01  # 1 mrad on the left knee
+    for _ in range(5):
+        env_a.step(zeros(env_a))
+        env_b.step(a)
+    assert not np.array_equal(env_a.unwrapped.data.qpos, env_b.unwrapped.data.qpos)
+
+
+def test_prior_none_holds_the_nominal_pose_at_zero_action(robot):
+    env = make(robot, prior="none")
+    u = env.unwrapped
+    env.reset(seed=0)
+    env.step(zeros(env))
+    leg = robot.leg_actuator_ids
+    np.testing.assert_array_equal(u.data.ctrl[leg], robot.crouch_qpos[robot.leg_qpos_adr])
+    a = np.linspace(-1, 1, 12).astype(np.float32)
+    env.step(a)
+    np.testing.assert_allclose(
+        u.data.ctrl[leg], robot.crouch_qpos[robot.leg_qpos_adr] + u.config.none_action_scale * a
+    )
+
+
+# --- 5. determinism ------------------------------------------------------------------------------
+
+
+def _rollout(robot, seed, actions, **kwargs):
+    env = make(robot, PUSH, **kwargs)
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    rewards, pushes = [], []
+    for a in actions:
+        obs, r, terminated, truncated, _ = env.step(a)
+        out.append(obs)
+        rewards.append(r)
+        if terminated or truncated:
+            break
+    for p in env.unwrapped.pushes.history:
+        pushes.append((p.t_start, *p.force.tolist(), p.delivered))
+    return np.array(out), np.array(rewards), pushes, env
+
+
+def test_same_seed_same_rollout_bit_for_bit(robot):
+    actions = np.random.default_rng(0).uniform(-0.15, 0.15, (100, 12)).astype(np.float32)
+    # pushes, randomization, latency and observation noise all draw from the env's RNG
+    kw = {"push_interval_range": (0.5, 1.0)}
+    obs1, rew1, push1, env1 = _rollout(robot, 5, actions, **kw)
+    obs2, rew2, push2, _ = _rollout(robot, 5, actions, **kw)
+    assert len(rew1) == 100  # no fall: the whole sequence is compared
+    assert push1, "a push should have happened"
+    np.testing.assert_array_equal(obs1, obs2)
+    np.testing.assert_array_equal(rew1, rew2)
+    assert push1 == push2
+    # reset(seed=s) again on the same env reproduces it too
+    obs, _ = env1.reset(seed=5)
+    np.testing.assert_array_equal(obs, obs1[0])
+
+
+def test_different_seeds_differ(robot):
+    infos, pushes = [], []
+    for seed in (0, 1):
+        env = make(robot, PUSH, push_interval_range=(0.2, 1.0))
+        _, info = env.reset(seed=seed)
+        infos.append(info)
+        for _ in range(60):
+            env.step(zeros(env))
+            if env.unwrapped.pushes.history:
+                break
+        (p, *_) = env.unwrapped.pushes.history
+        pushes.append(p)
+    assert not np.allclose(infos[0]["command"], infos[1]["command"])
+    assert pushes[0].t_start != pushes[1].t_start
+    assert pushes[0].impulse != pushes[1].impulse
+    assert not np.allclose(pushes[0].force, pushes[1].force)
+    r0, r1 = infos[0]["randomization"], infos[1]["randomization"]
+    assert r0.keys() == r1.keys() and all(r0[k] != r1[k] for k in r0)
+
+
+def test_commands_are_drawn_from_the_configured_ranges(robot):
+    env = make(robot, vx_range=(0.2, 0.3), vy_range=(0.0, 0.0), yaw_rate_range=(-0.1, 0.0))
+    cmds = np.array([env.reset(seed=s)[1]["command"] for s in range(8)])
+    assert np.all((cmds[:, 0] >= 0.2) & (cmds[:, 0] <= 0.3))
+    assert np.all(cmds[:, 1] == 0.0)
+    assert np.all((cmds[:, 2] >= -0.1) & (cmds[:, 2] <= 0.0))
+    assert len(set(cmds[:, 0].tolist())) == 8
+
+
+# --- 6. observation layout -----------------------------------------------------------------------
+
+
+@pytest.mark.parametrize(("action", "size"), [("joint", 12), ("plan", 4)])
+def test_layout_slices_cover_the_box_exactly(robot, action, size):
+    env = make(robot, action=action)
+    layout = env.unwrapped.layout
+    slices = list(layout.slices.items())
+    assert [name for name, _ in slices] == [name for name, _ in layout.blocks]
+    stop = 0
+    for (name, sl), (_, n) in zip(slices, layout.blocks, strict=True):
+        assert sl.start == stop and sl.stop - sl.start == n, name
+        stop = sl.stop
+    assert stop == layout.size == env.observation_space.shape[0]
+    assert layout.slices["last_action"].stop - layout.slices["last_action"].start == size
+    assert env.action_space.shape == (size,)
+    assert f"| last_action | 33:{33 + size} |" in layout.table()
+
+
+def test_observation_blocks_have_the_right_content(robot):
+    env = make(robot)
+    u = env.unwrapped
+    sl = u.layout.slices
+    obs, info = env.reset(seed=5)
+    np.testing.assert_allclose(obs[sl["gravity"]], [0, 0, -1], atol=0.05)  # upright
+    np.testing.assert_allclose(np.linalg.norm(obs[sl["gravity"]]), 1.0, atol=1e-6)
+    assert np.max(np.abs(obs[sl["joint_pos"]])) < 0.08  # at the (settled) crouch
+    assert np.max(np.abs(obs[sl["base_lin_vel"]])) < 0.15  # standing
+    np.testing.assert_array_equal(obs[sl["command"]], np.float32(info["command"]))
+    np.testing.assert_array_equal(obs[sl["last_action"]], 0.0)
+    np.testing.assert_array_equal(obs[sl["phase"]], [0.0, 1.0])
+    np.testing.assert_array_equal(obs[sl["contact_plan"]], [1.0, 1.0])
+    np.testing.assert_allclose(obs[sl["com_error"]], 0.0, atol=1e-6)  # the plan starts there
+    # joint_pos is q − the nominal crouch, joint_vel the leg joint velocities
+    q = u.data.qpos[robot.leg_qpos_adr] - robot.crouch_qpos[robot.leg_qpos_adr]
+    np.testing.assert_allclose(obs[sl["joint_pos"]], q, atol=1e-6)
+    np.testing.assert_allclose(obs[sl["joint_vel"]], u.data.qvel[robot.leg_dof_adr], atol=1e-5)
+    # the next footsteps lie ahead of the pelvis, one left and one right
+    steps = obs[sl["next_footsteps"]].reshape(2, 3)
+    assert steps[0, 1] * steps[1, 1] < 0
+
+    rng = np.random.default_rng(1)
+    phases, saw_single = [], False
+    for k in range(45):
+        a = rng.uniform(-0.2, 0.2, 12).astype(np.float32)
+        obs, _, _, _, info = env.step(a)
+        np.testing.assert_array_equal(obs[sl["last_action"]], a)
+        np.testing.assert_array_equal(obs[sl["command"]], np.float32(info["command"]))
+        np.testing.assert_allclose(np.linalg.norm(obs[sl["phase"]]), 1.0, atol=1e-6)
+        phases.append(info["phase"])
+        if info["phase"] == "start":
+            np.testing.assert_array_equal(obs[sl["contact_plan"]], [1.0, 1.0])
+        elif info["phase"] == "single":
+            saw_single = True
+            assert obs[sl["contact_plan"]].sum() == 1.0
+        assert k > 30 or info["phase"] == "start"  # start_duration 0.8 s = 40 steps
+    assert saw_single
+
+
+# --- 7. reward -----------------------------------------------------------------------------------
+
+
+def _check_terms(terms, reward, w, a, prev):
+    assert tuple(terms) == TERMS
+    assert reward == sum(terms.values())
+    for name in TRACKING:
+        assert 0.0 <= terms[name] <= getattr(w, name), name
+    assert terms["alive"] == w.alive
+    for name in PENALTIES:
+        assert terms[name] <= 0.0, name
+    assert terms["action_magnitude"] == pytest.approx(-w.action_magnitude * np.mean(a**2))
+    assert terms["action_rate"] == pytest.approx(-w.action_rate * np.mean((a - prev) ** 2))
+
+
+def test_reward_terms_signs_scales_and_sum(robot):
+    env = make(robot)
+    w = env.unwrapped.config.reward
+    com = {}
+    for name, scale in (("zero", 0.0), ("random", 1.0)):
+        rng = np.random.default_rng(0)
+        env.reset(seed=5, options={"command": (0.2, 0.0, 0.0)})
+        prev = np.zeros(12)
+        com[name] = []
+        for _ in range(50):
+            a = (scale * rng.uniform(-1, 1, 12)).astype(np.float32)
+            _, reward, terminated, _, info = env.step(a)
+            _check_terms(info["reward_terms"], reward, w, a.astype(float), prev)
+            com[name].append(info["reward_terms"]["com_tracking"])
+            prev = a.astype(float)
+            if terminated:
+                break
+        if name == "zero":
+            t = info["reward_terms"]
+            assert t["action_magnitude"] == 0.0 and t["action_rate"] == 0.0
+            assert t["com_tracking"] > 0.5 * w.com_tracking  # the plan-only walk tracks its plan
+    assert np.mean(com["random"][10:]) < 0.8 * np.mean(com["zero"][10:])
+
+
+def test_action_magnitude_grows_with_the_action(robot):
+    env = make(robot)
+    env.reset(seed=2)
+    mags = []
+    for c in (0.0, 0.2, 0.5, 1.0, 3.0):  # 3.0 is clipped to 1.0
+        _, _, _, _, info = env.step(np.full(12, c, dtype=np.float32))
+        mags.append(info["reward_terms"]["action_magnitude"])
+    assert mags[0] == 0.0
+    assert mags[0] > mags[1] > mags[2] > mags[3]
+    assert mags[3] == mags[4] == pytest.approx(-env.unwrapped.config.reward.action_magnitude)
+
+
+def test_reward_weights_scale_the_terms(robot):
+    env = make(robot, com_tracking=0.0, alive=3.0, action_magnitude=1.0)
+    env.reset(seed=2)
+    _, reward, _, _, info = env.step(np.full(12, 0.5, dtype=np.float32))
+    t = info["reward_terms"]
+    assert t["com_tracking"] == 0.0
+    assert t["alive"] == 3.0
+    assert t["action_magnitude"] == pytest.approx(-0.25)
+    assert reward == sum(t.values())
+
+
+# --- 8. termination and truncation ---------------------------------------------------------------
+
+FALLS = {"pelvis_height", "tilt", "non_foot_contact"}
+
+
+def test_a_huge_push_terminates(robot):
+    env = make(
+        robot,
+        push=True,
+        push_impulse_range=(100.0, 100.0),
+        push_interval_range=(0.2, 0.2),
+        push_angle_range=(0.0, 0.0),
+    )
+    env.reset(seed=0)
+    for _ in range(150):
+        _, reward, terminated, truncated, info = env.step(zeros(env))
+        if terminated:
+            break
+    assert terminated and not truncated
+    assert info["termination"] in FALLS
+    assert info["push_count"] >= 1
+    assert reward == sum(info["reward_terms"].values())
+
+
+def test_pelvis_height_and_tilt_terminations(robot):
+    env = make(robot, min_pelvis_height=0.99)  # above the standing pelvis: the first step ends
+    env.reset(seed=0)
+    _, _, terminated, truncated, info = env.step(zeros(env))
+    assert terminated and not truncated and info["termination"] == "pelvis_height"
+
+    env = make(  # a push the walk survives, but not the strict tilt limit
+        robot, max_tilt=0.05, push=True, push_impulse_range=(30, 30), push_interval_range=(0.2, 0.2)
+    )
+    env.reset(seed=0)
+    for _ in range(50):
+        _, _, terminated, _, info = env.step(zeros(env))
+        if terminated:
+            break
+    assert terminated and info["termination"] == "tilt"
+
+
+@pytest.mark.parametrize("how", ["config", "time_limit"])
+def test_truncation_at_max_episode_steps(robot, how):
+    if how == "config":  # the env's own truncation (the config field)
+        env = make(robot, config=WalkEnvConfig(max_episode_steps=20))
+        assert env.unwrapped.config.max_episode_steps == 20
+    else:  # gym.make's argument: Gymnasium's TimeLimit wrapper
+        env = make(robot, max_episode_steps=20)
+        assert env.spec.max_episode_steps == 20
+    for seed in (0, 1):  # and again after a reset
+        env.reset(seed=seed)
+        for k in range(1, 21):
+            _, _, terminated, truncated, info = env.step(zeros(env))
+            assert not terminated and info["termination"] is None
+            assert truncated == (k == 20)
+
+
+def test_step_before_reset_raises(robot):
+    env = make(robot).unwrapped
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(np.zeros(12, dtype=np.float32))
+
+
+# --- 9. action checks ----------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_action_raises_and_changes_nothing(robot, bad):
+    env, twin = make(robot, PUSH), make(robot, PUSH)
+    env.reset(seed=9)
+    twin.reset(seed=9)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-0.5, 0.5, (4, 12)).astype(np.float32)
+    for a in actions[:3]:
+        env.step(a)
+        twin.step(a)
+    u = env.unwrapped
+    before = sim_state(u.data)
+    steps, last = u._steps, u._last_action.copy()
+    a = actions[3].copy()
+    a[5] = bad
+    with pytest.raises(ValueError, match="finite"):
+        env.step(a)
+    with pytest.raises(ValueError, match="shape"):
+        env.step(np.zeros(11, dtype=np.float32))
+    assert_same_state(sim_state(u.data), before)
+    assert u._steps == steps
+    np.testing.assert_array_equal(u._last_action, last)
+    # nothing hidden moved either (controller, pushes, RNG): the next step is the twin's
+    obs, r, *_ = env.step(actions[3])
+    obs_t, r_t, *_ = twin.step(actions[3])
+    np.testing.assert_array_equal(obs, obs_t)
+    assert r == r_t
+
+
+def test_out_of_range_actions_are_clipped(robot):
+    env, twin = make(robot), make(robot)
+    env.reset(seed=3)
+    twin.reset(seed=3)
+    rng = np.random.default_rng(2)
+    for _ in range(5):
+        big = rng.uniform(-4, 4, 12).astype(np.float32)
+        obs, r, *_, info = env.step(big)
+        obs_t, r_t, *_, info_t = twin.step(np.clip(big, -1, 1))
+        np.testing.assert_array_equal(obs, obs_t)
+        assert r == r_t
+        assert info["reward_terms"] == info_t["reward_terms"]
+    np.testing.assert_array_equal(env.unwrapped.data.qpos, twin.unwrapped.data.qpos)
+
+
+# --- 12. rendering -------------------------------------------------------------------------------
+
+
+def test_rgb_array_rendering(robot):
+    env = make(robot, render_mode="rgb_array")
+    assert env.metadata["render_fps"] == 50 == env.unwrapped.metadata["render_fps"]
+    assert G1WalkEnv.metadata["render_fps"] == 50
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (480, 640, 3) and frame.dtype == np.uint8
+    assert frame.std() > 5  # a picture, not a blank
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        env_render_passive_checker(env.unwrapped)
+    assert [str(w.message) for w in caught] == []
+    env.close()
+    env.close()  # closing twice is fine
+    assert make(robot, control_dt=0.04).metadata["render_fps"] == 25
+    plain = make(robot)
+    plain.reset(seed=0)
+    assert plain.render() is None  # render_mode None
+
+
+def test_record_video(robot, tmp_path):
+    env = make(robot, render_mode="rgb_array", max_episode_steps=8)
+    folder = tmp_path / "videos"
+    env = gym.wrappers.RecordVideo(env, str(folder), episode_trigger=lambda _: True)
+    env.reset(seed=0)
+    truncated = False
+    while not truncated:
+        _, _, terminated, truncated, _ = env.step(zeros(env))
+        assert not terminated
+    env.close()
+    videos = list(folder.glob("*.mp4"))
+    assert len(videos) == 1 and videos[0].stat().st_size > 1000
+
+
+# --- 13. plan-space actions ----------------------------------------------------------------------
+
+
+def _record_replans(planner):
+    """Wrap ``planner.replan``: record the reference state just before and after each call."""
+    calls = []
+    original = planner.replan
+
+    def replan(t, *args, **kwargs):
+        old = planner.plan
+        plan = original(t, *args, **kwargs)
+        calls.append((t, old, plan))
+        return plan
+
+    planner.replan = replan
+    return calls
+
+
+def _next_placement(u, global_index):
+    plan = u.controller.planner.plan
+    return np.array(plan.placements[global_index - plan.first_index].pose)
+
+
+def test_plan_action_moves_the_next_footstep_with_a_c1_reference(robot):
+    env, ref_env = make(robot, action="plan"), make(robot, action="plan")
+    u, ref_u = env.unwrapped, ref_env.unwrapped
+    for e in (env, ref_env):
+        e.reset(seed=1, options={"command": (0.2, 0.0, 0.0)})
+        for _ in range(10):  # in the start phase: the next footstep is placement 2
+            e.step(zeros(e))
+    calls = _record_replans(u.controller.planner)
+    t = u.controller.time(u.data)
+    yaw = u.controller.planner.reference(t).pelvis_yaw
+    nominal = _next_placement(ref_u, 2)
+    np.testing.assert_array_equal(_next_placement(u, 2), nominal)
+
+    scale = u.config.plan_step_scale
+    a = np.array([0.0, 0.0, 1.0, -0.5], dtype=np.float32)  # forward 5 cm, right 2.5 cm
+    env.step(a)
+    ref_env.step(zeros(ref_env))
+    assert calls and calls[0][0] == t  # replanned at the step's start
+    c, s = math.cos(yaw), math.sin(yaw)
+    shift = scale * np.array([c + 0.5 * s, s - 0.5 * c])
+    np.testing.assert_allclose(_next_placement(u, 2)[:2] - nominal[:2], shift, atol=1e-12)
+    assert _next_placement(u, 2)[2] == nominal[2]  # yaw unchanged
+    # the standing feet did not move
+    for g in (0, 1):
+        np.testing.assert_array_equal(_next_placement(u, g), _next_placement(ref_u, g))
+    # the same action again moves nothing more; a zero action moves it back
+    env.step(a)
+    ref_env.step(zeros(ref_env))
+    np.testing.assert_allclose(_next_placement(u, 2)[:2] - nominal[:2], shift, atol=1e-12)
+    env.step(zeros(env))
+    ref_env.step(zeros(ref_env))
+    np.testing.assert_allclose(_next_placement(u, 2)[:2], nominal[:2], atol=1e-12)
+    # every replan (the action's and the rolling horizon's) kept the CoM reference C¹ ...
+    assert len(calls) >= 2
+    for tc, old, new in calls:
+        before, after = old.reference(tc), new.reference(tc)
+        np.testing.assert_allclose(after.com_pos, before.com_pos, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(after.com_vel, before.com_vel, rtol=0, atol=1e-9)
+    # ... and the move did change the CoM plan ahead: it heads for the moved footstep
+    _, old, new = calls[0]
+    ahead = t + 1.2  # the first step has landed
+    dx = new.reference(ahead).com_pos - old.reference(ahead).com_pos
+    assert np.dot(dx, shift) > 0.2 * scale**2
+
+
+# --- 4. survival ---------------------------------------------------------------------------------
+
+# 20 seeds × 1000 steps took 37 s alone and 63 s beside another job on the 2-core dev machine:
+# the test runs 5 (all must survive: ≥ 19/20); the 20-seed acceptance run is
+# ``python benchmarks/bench_env.py`` (measured 20/20), or LIPGYM_SURVIVAL_SEEDS=20 here.
+SURVIVAL_SEEDS = int(os.environ.get("LIPGYM_SURVIVAL_SEEDS", "5"))
+
+
+def test_zero_action_survives_1000_steps(robot):
+    env = make(robot)
+    survived = 0
+    for seed in range(SURVIVAL_SEEDS):
+        env.reset(seed=seed)
+        a = zeros(env)
+        for _ in range(1000):
+            _, _, terminated, truncated, _ = env.step(a)
+            if terminated or truncated:
+                break
+        survived += int(truncated and not terminated)
+    assert survived * 20 >= 19 * SURVIVAL_SEEDS, f"{survived}/{SURVIVAL_SEEDS}"
