@@ -152,7 +152,7 @@ def main(argv: list[str] | None = None) -> Path:
         if not cfg_path.exists():
             raise CheckpointError(f"--resume {run_dir}: no config.json there")
         saved = json.loads(cfg_path.read_text())
-        resume_from = find_checkpoint(run_dir)
+        resume_from = find_checkpoint(run_dir, latest=True)
         env_id, algo = saved["env"], saved["algo"]
         env_kwargs = parse_env_kwargs([json.dumps(saved["env_kwargs"])])
         seed, n_envs = saved["seed"], saved["n_envs"]
@@ -195,7 +195,9 @@ def main(argv: list[str] | None = None) -> Path:
         config["total_timesteps"] = total
     atomic_write_json(run_dir / "config.json", config)
 
-    venv = make_vec_env(env_id, n_envs, seed, env_kwargs, subproc=not args.no_subproc)
+    # a resumed session gets fresh episodes: its env seeds start past the steps already taken
+    env_seed = seed if resume_from is None else seed + 1_000_003 * len(config["resumed"])
+    venv = make_vec_env(env_id, n_envs, env_seed, env_kwargs, subproc=not args.no_subproc)
     eval_kwargs = {**env_kwargs, **EVAL_OVERRIDES}
     eval_env = make_vec_env(env_id, 1, seed + 10_000, eval_kwargs, subproc=False)
     norm = hp.get("normalize")

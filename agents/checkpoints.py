@@ -41,6 +41,7 @@ def _atomic(path: Path, write) -> None:
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     os.close(fd)
+    os.chmod(tmp, 0o644)  # mkstemp makes 0600; checkpoints are ordinary files
     try:
         write(tmp)
         os.replace(tmp, path)
@@ -79,18 +80,39 @@ def save_checkpoint(model: BaseAlgorithm, path: str | Path) -> tuple[Path, Path 
     return path, norm_path
 
 
-def find_checkpoint(path: str | Path) -> Path:
-    """The model zip for a run directory (its final model, else its best, else its latest
-    checkpoint) or a zip path as given."""
+def _steps_of(zip_path: Path) -> int:
+    """Env steps a model zip was saved at: from ``step_<n>``, else the run's config.json."""
+    stem = zip_path.stem
+    if stem.startswith("step_") and stem[5:].isdigit():
+        return int(stem[5:])
+    try:
+        cfg = json.loads((run_dir_of(zip_path) / "config.json").read_text())
+        return int(cfg.get("num_timesteps", -1))
+    except (CheckpointError, ValueError, OSError):
+        return -1
+
+
+def find_checkpoint(path: str | Path, latest: bool = False) -> Path:
+    """The model zip of a run directory, or a zip path as given.
+
+    Default (evaluation): the final model, else the best one, else the latest checkpoint.
+    ``latest=True`` (resuming): the one saved at the most env steps among the final model and
+    ``checkpoints/step_<n>.zip`` (a run killed hard leaves a newer step than its final model).
+    """
     p = Path(path)
     if p.is_file():
         return p
     if not p.exists():
         raise CheckpointError(f"checkpoint {p} does not exist")
-    for cand in (p / "final_model.zip", p / "best" / "best_model.zip"):
+    ckpts = sorted((p / "checkpoints").glob("step_*.zip"), key=_steps_of)
+    final = p / "final_model.zip"
+    if latest:
+        cands = ([final] if final.exists() else []) + ckpts
+        if cands:  # max() keeps the first of equals: the final model wins a tie
+            return max(cands, key=_steps_of)
+    for cand in (final, p / "best" / "best_model.zip"):
         if cand.exists():
             return cand
-    ckpts = sorted((p / "checkpoints").glob("*.zip"), key=lambda q: q.stat().st_mtime)
     if ckpts:
         return ckpts[-1]
     raise CheckpointError(f"no model found in {p} (final_model.zip, best/, checkpoints/)")
@@ -111,6 +133,18 @@ def load_model(path: str | Path, algo: str | None = None, **kwargs: Any) -> Base
         raise CheckpointError(f"checkpoint {path} does not exist")
     if not zipfile.is_zipfile(path):
         raise CheckpointError(f"checkpoint {path} is not a valid SB3 zip (corrupt or truncated)")
+    # A truncated SB3 zip can still pass is_zipfile: the .pth entries are zips themselves, and
+    # the end record of one of them may be the last one left in the file.
+    try:
+        with zipfile.ZipFile(path) as zf:
+            names = set(zf.namelist())
+    except (zipfile.BadZipFile, OSError) as exc:
+        raise CheckpointError(f"checkpoint {path} is not a valid SB3 zip: {exc}") from exc
+    if not {"data", "policy.pth"} <= names:
+        raise CheckpointError(
+            f"checkpoint {path} is not a valid SB3 zip (no 'data'/'policy.pth' entry: corrupt or "
+            f"truncated; entries: {sorted(names)})"
+        )
     if algo is None:
         cfg = json.loads((run_dir_of(path) / "config.json").read_text())
         algo = cfg["algo"]
@@ -118,7 +152,14 @@ def load_model(path: str | Path, algo: str | None = None, **kwargs: Any) -> Base
         raise CheckpointError(f"unknown algo {algo!r} for {path}; known: {sorted(ALGOS)}")
     try:
         return ALGOS[algo].load(path, **kwargs)
-    except (zipfile.BadZipFile, KeyError, EOFError, pickle.UnpicklingError, RuntimeError) as exc:
+    except (
+        zipfile.BadZipFile,
+        KeyError,
+        EOFError,
+        pickle.UnpicklingError,
+        RuntimeError,
+        AssertionError,  # SB3: "No data found in the saved file"
+    ) as exc:
         raise CheckpointError(f"cannot load checkpoint {path}: {exc}") from exc
     except ValueError as exc:  # SB3: observation/action space mismatch with the given env
         raise CheckpointError(f"checkpoint {path} does not fit this env: {exc}") from exc

@@ -47,6 +47,7 @@ def load_hyperparams(algo: str, env_id: str, path: str | Path | None = None) -> 
     if isinstance(kwargs.get("policy_kwargs"), str):
         kwargs["policy_kwargs"] = _eval_policy_kwargs(kwargs["policy_kwargs"])
     return {
+        "source": {"file": str(path), "entry": table[env_id]},
         "algo_kwargs": kwargs,
         "normalize": normalize or None,
         "n_envs": int(entry.get("n_envs", 1)),

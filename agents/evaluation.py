@@ -1,0 +1,642 @@
+"""Evaluation of residual-policy checkpoints against the plan-only baseline (used by evaluate.py).
+
+A **scenario** is an env id, config overrides and the episodes' seeds; a push scenario also has
+impulse levels and push directions. Every episode is fully determined by (scenario, level,
+episode index, base seed): its seed is ``episode_seed(seed, i)`` (the same for every agent,
+scenario and level: paired comparisons) and a fresh env is built for it, so results do not
+depend on which worker process ran it or in which order.
+
+Per (agent, scenario) metrics (:func:`aggregate`):
+
+- ``survival_rate``: episodes not terminated (truncation at ``max_episode_steps`` = survived).
+- ``distance_m``: mean CoM path length per episode (planar, moving average over one stride,
+  :func:`lipgym.walk.path_length`).
+- ``speed_mps``: Σ distance / Σ episode time.
+- ``vel_rms_mps``: RMS over all steps of ``|info["velocity_avg"] − command[:2]|`` (the
+  stride-averaged velocity in the heading frame; the start from standing is included).
+- ``com_rms_m`` / ``zmp_rms_m``: RMS of ``|com[:2] − com_ref|`` / ``|zmp − zmp_ref|`` (steps with
+  a measured ZMP).
+- ``push_impulse_50_Ns``: impulse where survival falls to 50 %, linear between the last sweep
+  level with ≥ 50 % and the first with < 50 %; None outside push scenarios or outside the sweep.
+- ``cost_of_transport``: Σ |τ·q̇| dt over the 12 leg joints / (m g · distance), pooled over
+  episodes; τ·q̇ is sampled once per env step (50 Hz) from the env's ``data`` (an estimate of the
+  500 Hz physics), m the simulated (possibly randomized) total mass.
+- ``mean_abs_residual``: mean |action| (clipped to [−1, 1] as the env applies it).
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import json
+import math
+import platform
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import lipgym
+from agents.checkpoints import (
+    CheckpointError,
+    find_checkpoint,
+    load_model,
+    load_vecnormalize,
+    run_dir_of,
+    vecnormalize_path,
+)
+from agents.plan_only import PlanOnlyAgent
+from lipgym.envs import make_config
+from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig
+from lipgym.walk import path_length
+
+__all__ = [
+    "EVAL_ENV",
+    "METRICS",
+    "PLAN_ONLY",
+    "SUITES",
+    "AgentSpec",
+    "Scenario",
+    "aggregate",
+    "build_suite",
+    "clear_cache",
+    "config_as_json",
+    "config_diff",
+    "dotted",
+    "episode_seed",
+    "impulse_at_50",
+    "load_agent_spec",
+    "make_env",
+    "print_report",
+    "run_episode",
+    "versions",
+    "write_csv",
+    "write_plots",
+]
+
+EVAL_ENV = "lipgym/G1Walk-v0"
+SUITES = ("flat", "speed", "push", "mismatch", "rough")
+SPEEDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)  # m/s, the speed suite
+PUSH_SPEED = 0.25  # m/s forward in the push scenarios
+PUSH_LEVELS = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)  # N·s
+PUSH_STEP = 4  # the pushed step (1 = the first swing): its single support is 3.2–3.8 s
+PUSH_PHASE = 0.3  # push start, fraction of that single support
+SURVIVE_AFTER = 3.0  # s after the push start; the episode ends then (so one push only)
+PUSH_DIRECTIONS = {
+    "push-sagittal": (("forward", 0.0), ("backward", math.pi)),
+    "push-lateral": (("left", math.pi / 2), ("right", -math.pi / 2)),
+}
+G = 9.81
+METRICS = (
+    "survival_rate",
+    "distance_m",
+    "speed_mps",
+    "vel_rms_mps",
+    "com_rms_m",
+    "zmp_rms_m",
+    "push_impulse_50_Ns",
+    "cost_of_transport",
+    "mean_abs_residual",
+    "mean_episode_steps",
+)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """One evaluation scenario.
+
+    Attributes:
+        name: e.g. ``"speed-0.3"``.
+        env_id: the Gymnasium id.
+        overrides: config overrides (flat names, see :func:`lipgym.envs.make_config`).
+        levels: push impulses (N·s) swept, each with ``episodes`` episodes; None: no sweep.
+        directions: ``(label, angle)`` push directions; episode ``i`` uses ``i mod len``.
+        optional: an env error for it (NotImplementedError/ValueError) skips it, not the run.
+    """
+
+    name: str
+    env_id: str = EVAL_ENV
+    overrides: dict[str, Any] = field(default_factory=dict)
+    levels: tuple[float, ...] | None = None
+    directions: tuple[tuple[str, float], ...] | None = None
+    optional: bool = False
+
+    def episode_overrides(self, level: int | None, index: int) -> dict[str, Any]:
+        """The overrides of one episode: the scenario's plus its push impulse and direction."""
+        out = dict(self.overrides)
+        if self.levels is not None and level is not None:
+            j = self.levels[level]
+            _, angle = self.directions[index % len(self.directions)]
+            out.update(push_impulse_range=(j, j), push_angle_range=(angle, angle))
+        return out
+
+    def describe(self) -> dict[str, Any]:
+        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
+
+
+def push_time(cfg: WalkEnvConfig, physics_dt: float) -> float:
+    """Start (plan time, s) of the push: ``PUSH_PHASE`` into step ``PUSH_STEP``'s single support,
+    half a physics step before a physics step (on the grid itself rounding drops a substep)."""
+    gait = cfg.controller.gait
+    t_lift = gait.start_duration + (PUSH_STEP - 1) * (gait.single_support + gait.double_support)
+    t = t_lift + PUSH_PHASE * gait.single_support
+    return round(round(t / physics_dt) * physics_dt - 0.5 * physics_dt, 6)
+
+
+def build_suite(
+    suite: str, base: WalkEnvConfig, torso_mass: float, friction: float, physics_dt: float
+) -> list[Scenario]:
+    """The scenarios of ``suite`` (or of every suite for ``"all"``).
+
+    Args:
+        base: the evaluation's env config before scenario overrides (sets the push timing).
+        torso_mass: nominal torso mass (kg): the mismatch adds 20 % of it.
+        friction: nominal floor friction, the pinned value in the other mismatch scenarios.
+        physics_dt: the model's physics step (s).
+    """
+    if suite == "all":
+        return [
+            s for name in SUITES for s in build_suite(name, base, torso_mass, friction, physics_dt)
+        ]
+    if suite == "flat":
+        return [Scenario("flat")]
+    if suite == "speed":
+        return [
+            Scenario(
+                f"speed-{v:g}",
+                overrides={
+                    "vx_range": (v, v),
+                    "vy_range": (0.0, 0.0),
+                    "yaw_rate_range": (0.0, 0.0),
+                },
+            )
+            for v in SPEEDS
+        ]
+    if suite == "push":
+        t = push_time(base, physics_dt)
+        steps = math.ceil(round((t + SURVIVE_AFTER) / base.control_dt, 6))
+        assert t + SURVIVE_AFTER < 2 * t + 0.1, "a second push would fall inside the episode"
+        common = {
+            "vx_range": (PUSH_SPEED, PUSH_SPEED),
+            "vy_range": (0.0, 0.0),
+            "yaw_rate_range": (0.0, 0.0),
+            "push": True,
+            "push_interval_range": (t, t),
+            "max_episode_steps": steps,
+        }
+        return [
+            Scenario(name, overrides=common, levels=PUSH_LEVELS, directions=dirs)
+            for name, dirs in PUSH_DIRECTIONS.items()
+        ]
+    if suite == "mismatch":
+        nominal = {
+            "randomize": True,
+            "friction_range": (friction, friction),
+            "mass_scale_range": (1.0, 1.0),
+            "torso_mass_offset_range": (0.0, 0.0),
+            "kp_scale_range": (1.0, 1.0),
+        }
+        m = 0.2 * torso_mass
+        return [
+            Scenario(
+                "mismatch-torso+20%", overrides={**nominal, "torso_mass_offset_range": (m, m)}
+            ),
+            Scenario("mismatch-friction-0.4", overrides={**nominal, "friction_range": (0.4, 0.4)}),
+            Scenario("mismatch-kp-20%", overrides={**nominal, "kp_scale_range": (0.8, 0.8)}),
+        ]
+    if suite == "rough":
+        return [Scenario("rough", overrides={"terrain": "rough"}, optional=True)]
+    raise ValueError(f"unknown suite {suite!r}; known: {[*SUITES, 'all']}")
+
+
+def episode_seed(seed: int, index: int) -> int:
+    """The env seed of episode ``index``: the same for every agent, scenario and level."""
+    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
+
+
+# ---------------------------------------------------------------------- config comparison
+_GROUPS = {
+    "reward": {f.name for f in dataclasses.fields(RewardWeights)},
+    "perturbation": {f.name for f in dataclasses.fields(PerturbationConfig)},
+}
+
+
+def dotted(key: str) -> str:
+    """The dotted field name of a flat override (``push`` → ``perturbation.push``)."""
+    if "." in key or key in {f.name for f in dataclasses.fields(WalkEnvConfig)}:
+        return key
+    return next((f"{g}.{key}" for g, names in _GROUPS.items() if key in names), key)
+
+
+def _flatten(d: Any, prefix: str = "") -> dict[str, Any]:
+    if isinstance(d, dict):
+        out: dict[str, Any] = {}
+        for k, v in d.items():
+            out.update(_flatten(v, f"{prefix}{k}."))
+        return out
+    return {prefix[:-1]: d}
+
+
+def config_as_json(cfg: WalkEnvConfig) -> dict[str, Any]:
+    """The config as config.json stores it (tuples become lists)."""
+    return json.loads(json.dumps(dataclasses.asdict(cfg)))
+
+
+def config_diff(
+    trained: dict[str, Any], evaluated: dict[str, Any], exempt: set[str] = frozenset()
+) -> list[dict[str, Any]]:
+    """Field-by-field differences ``[{"field", "trained", "evaluated"}]`` of two configs (as
+    dicts), skipping fields named in ``exempt`` (dotted; a group name exempts its fields)."""
+    a, b = _flatten(trained), _flatten(evaluated)
+    out = []
+    for k in sorted(set(a) | set(b)):
+        if any(k == e or k.startswith(e + ".") for e in exempt):
+            continue
+        va, vb = a.get(k, "<missing>"), b.get(k, "<missing>")
+        if va != vb:
+            out.append({"field": k, "trained": va, "evaluated": vb})
+    return out
+
+
+# ---------------------------------------------------------------------- agents
+@dataclass(frozen=True)
+class AgentSpec:
+    """An agent to evaluate: the plan-only baseline (``path`` None) or an SB3 checkpoint."""
+
+    name: str
+    path: str | None = None
+    algo: str | None = None
+    vecnormalize: str | None = None
+    env: str | None = None
+    env_config: dict[str, Any] | None = None
+    num_timesteps: int | None = None
+
+    def describe(self) -> dict[str, Any]:
+        return {k: v for k, v in dataclasses.asdict(self).items() if k != "env_config"}
+
+
+PLAN_ONLY = AgentSpec(PlanOnlyAgent.name)
+
+
+def load_agent_spec(path: str | Path, probe_env: gym.Env) -> AgentSpec:
+    """Resolve, load and check a checkpoint (a run directory or a model zip) against
+    ``probe_env`` (the evaluation env); raises :class:`CheckpointError` naming the file."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    model_path = find_checkpoint(path)
+    cfg_path = run_dir_of(model_path) / "config.json"
+    try:
+        cfg = json.loads(cfg_path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"cannot read {cfg_path}: {exc}") from exc
+    algo = cfg.get("algo")
+    model = load_model(model_path, algo, device="cpu")
+    trained = cfg.get("env_config") or {}
+    for what in ("action_space", "observation_space"):  # the action size sets both
+        got = getattr(model, what).shape
+        want = getattr(probe_env, what).shape
+        if got != want:
+            ev = probe_env.unwrapped.config
+            raise CheckpointError(
+                f"checkpoint {model_path} does not fit the evaluation env {EVAL_ENV}: "
+                f"{what} {got} in the checkpoint vs {want} here (trained with "
+                f"action={trained.get('action')!r}, prior={trained.get('prior')!r}; "
+                f"evaluating action={ev.action!r}, prior={ev.prior!r}); pass the training "
+                f"options with --env-kwargs (e.g. action={trained.get('action')})"
+            )
+    npath = vecnormalize_path(model_path)
+    if (cfg.get("hyperparams") or {}).get("normalize") and not npath.exists():
+        raise CheckpointError(
+            f"checkpoint {model_path} was trained with VecNormalize but {npath} is missing"
+        )
+    load_vecnormalize(model_path, DummyVecEnv([lambda: probe_env]))  # checks it loads and fits
+    if not trained:  # an older run: rebuild the config from the env id and its kwargs
+        base = gym.spec(cfg["env"]).kwargs or {}
+        trained = config_as_json(make_config(None, **{**base, **cfg.get("env_kwargs", {})}))
+    return AgentSpec(
+        name=f"{run_dir_of(model_path).name}/{model_path.stem}",
+        path=str(model_path),
+        algo=algo,
+        vecnormalize=str(npath) if npath.exists() else None,
+        env=cfg.get("env"),
+        env_config=trained,
+        num_timesteps=int(model.num_timesteps),
+    )
+
+
+_LOADED: dict[str, tuple[Any, Any]] = {}  # per process: checkpoint path → (model, VecNormalize)
+
+
+def clear_cache() -> None:
+    """Forget the models loaded in this process (each worker loads its own)."""
+    _LOADED.clear()
+
+
+def _policy(spec: AgentSpec, env: gym.Env):
+    """``(predict, normalize)`` of an agent for ``env``."""
+    if spec.path is None:
+        return PlanOnlyAgent(env.action_space).predict, None
+    if spec.path not in _LOADED:
+        from stable_baselines3.common.vec_env import DummyVecEnv
+
+        model = load_model(spec.path, spec.algo, device="cpu")
+        vn = load_vecnormalize(Path(spec.path), DummyVecEnv([lambda: env]))
+        _LOADED[spec.path] = (model, vn)
+    model, vn = _LOADED[spec.path]
+    return model.predict, (vn.normalize_obs if vn is not None else None)
+
+
+# ---------------------------------------------------------------------- episodes
+def make_env(env_id: str, overrides: dict[str, Any], robot=None, render_mode=None) -> gym.Env:
+    kwargs = {} if robot is None else {"robot": robot}
+    return gym.make(
+        env_id, render_mode=render_mode, disable_env_checker=True, **kwargs, **overrides
+    )
+
+
+def run_episode(
+    spec: AgentSpec,
+    env_id: str,
+    overrides: dict[str, Any],
+    seed: int,
+    robot=None,
+    frames: list | None = None,
+    frame_every: int = 2,
+) -> dict[str, Any]:
+    """Run one episode in a fresh env; its sums (see :func:`aggregate`). With ``frames`` (a
+    list) the env renders in ``rgb_array`` mode every ``frame_every`` steps into it."""
+    env = make_env(env_id, overrides, robot, "rgb_array" if frames is not None else None)
+    try:
+        predict, normalize = _policy(spec, env)
+        u = env.unwrapped
+        cfg, dt = u.config, u.config.control_dt
+        obs, _ = env.reset(seed=seed)
+        mass_g = float(u.model.body_mass.sum()) * G
+        leg = u.robot.leg_dof_adr
+        coms, n_steps, term = [], 0, None
+        sums = dict.fromkeys(("vel_sq", "com_sq", "zmp_sq", "energy_J", "abs_action"), 0.0)
+        counts = dict.fromkeys(("vel", "com", "zmp", "action"), 0)
+        delivered = 0.0
+        while True:
+            x = normalize(obs) if normalize is not None else obs
+            action, _ = predict(x, deterministic=True)
+            action = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
+            obs, _, terminated, truncated, info = env.step(action)
+            n_steps += 1
+            sums["abs_action"] += float(np.abs(action).sum())
+            counts["action"] += action.size
+            if frames is not None and (n_steps - 1) % frame_every == 0:
+                frames.append(env.render())
+            if "com" in info:  # an unstable step reports no measurements
+                coms.append(np.asarray(info["com"][:2], dtype=float))
+                err = np.asarray(info["velocity_avg"]) - np.asarray(info["command"][:2])
+                sums["vel_sq"] += float(err @ err)
+                counts["vel"] += 1
+                e = coms[-1] - np.asarray(info["com_ref"])
+                sums["com_sq"] += float(e @ e)
+                counts["com"] += 1
+                z = np.asarray(info["zmp"]) - np.asarray(info["zmp_ref"])
+                if np.all(np.isfinite(z)):
+                    sums["zmp_sq"] += float(z @ z)
+                    counts["zmp"] += 1
+                delivered = float(info.get("push_impulse_Ns", delivered))
+            d = u.data
+            power = float(np.abs(d.qfrc_actuator[leg] * d.qvel[leg]).sum())
+            if math.isfinite(power):  # not after an unstable step
+                sums["energy_J"] += power * dt
+            if terminated or truncated:
+                term = (info.get("termination") or "terminated") if terminated else None
+                break
+        stride = 2 * (cfg.controller.gait.single_support + cfg.controller.gait.double_support)
+        window = max(1, round(stride / dt))
+        dist = path_length(np.array(coms), window) if coms else 0.0
+        return {
+            "seed": seed,
+            "survived": term is None,
+            "termination": term,
+            "steps": n_steps,
+            "time_s": n_steps * dt,
+            "distance_m": dist,
+            "mass_g_N": mass_g,
+            "push_delivered_Ns": delivered,
+            **sums,
+            **{f"n_{k}": v for k, v in counts.items()},
+        }
+    finally:
+        env.close()
+
+
+def impulse_at_50(curve: list[dict[str, Any]]) -> float | None:
+    """Impulse where survival falls to 50 %, linear between the last level with ≥ 50 % and the
+    first with < 50 % (levels sorted); None if it never falls below or starts below 50 %."""
+    pts = sorted((c["impulse_Ns"], c["survival"]) for c in curve)
+    for k, (j, s) in enumerate(pts):
+        if s < 0.5:
+            if k == 0:
+                return None
+            j0, s0 = pts[k - 1]
+            return float(j0 + (s0 - 0.5) / (s0 - s) * (j - j0))
+    return None
+
+
+def _rms(sq: float, n: int) -> float | None:
+    return math.sqrt(sq / n) if n else None
+
+
+def aggregate(episodes: list[dict[str, Any]], scenario: Scenario) -> dict[str, Any]:
+    """Metrics of one (agent, scenario) from its episodes (records of :func:`run_episode` with
+    ``"index"`` and ``"level"`` added), in a fixed order so the sums are reproducible."""
+    episodes = sorted(
+        episodes, key=lambda e: (e["level"] if e["level"] is not None else -1, e["index"])
+    )
+
+    def total(key: str) -> float:
+        return float(sum(e[key] for e in episodes))
+
+    dist = total("distance_m")
+    work = sum(e["mass_g_N"] * e["distance_m"] for e in episodes)
+    out: dict[str, Any] = {
+        "episodes": len(episodes),
+        "survival_rate": sum(e["survived"] for e in episodes) / len(episodes),
+        "distance_m": dist / len(episodes),
+        "speed_mps": dist / total("time_s"),
+        "vel_rms_mps": _rms(total("vel_sq"), int(total("n_vel"))),
+        "com_rms_m": _rms(total("com_sq"), int(total("n_com"))),
+        "zmp_rms_m": _rms(total("zmp_sq"), int(total("n_zmp"))),
+        "push_impulse_50_Ns": None,
+        "cost_of_transport": total("energy_J") / work if work > 0 else None,
+        "mean_abs_residual": total("abs_action") / max(1, int(total("n_action"))),
+        "mean_episode_steps": total("steps") / len(episodes),
+        "terminations": _count(e["termination"] for e in episodes if e["termination"]),
+    }
+    if scenario.levels is not None:
+        curve = []
+        for li, j in enumerate(scenario.levels):
+            eps = [e for e in episodes if e["level"] == li]
+            dirs = scenario.directions
+            by_dir = {}
+            for label, _ in dirs:
+                ok = [e["survived"] for e in eps if dirs[e["index"] % len(dirs)][0] == label]
+                if ok:
+                    by_dir[label] = sum(ok) / len(ok)
+            curve.append(
+                {
+                    "impulse_Ns": j,
+                    "episodes": len(eps),
+                    "survival": sum(e["survived"] for e in eps) / len(eps),
+                    "survival_by_direction": by_dir,
+                    "delivered_Ns_mean": sum(e["push_delivered_Ns"] for e in eps) / len(eps),
+                }
+            )
+        out["push_impulse_50_Ns"] = impulse_at_50(curve)
+        out["survival_curve"] = curve
+    return out
+
+
+def _count(items) -> dict[str, int]:
+    out: dict[str, int] = {}
+    for it in items:
+        out[it] = out.get(it, 0) + 1
+    return dict(sorted(out.items()))
+
+
+def versions() -> dict[str, str]:
+    import gymnasium
+    import mujoco
+    import stable_baselines3
+    import torch
+
+    return {
+        "python": platform.python_version(),
+        "lipgym": lipgym.__version__,
+        "numpy": np.__version__,
+        "gymnasium": gymnasium.__version__,
+        "mujoco": mujoco.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+    }
+
+
+# ---------------------------------------------------------------------- output
+def _fmt(v: Any, digits: int = 3) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}" if abs(v) < 1000 else f"{v:.0f}"
+    return str(v)
+
+
+def print_report(report: dict[str, Any], console=None) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    if console is None:
+        console = Console()
+        if not console.is_terminal:  # a pipe or a file: wide enough for the whole table
+            console = Console(width=160)
+    table = Table(
+        title=f"suite {report['suite']}, seed {report['seed']}, "
+        f"{report['episodes_per_scenario']} episodes (per push level)"
+    )
+    cols = [
+        ("agent", "agent"),
+        ("scenario", "scenario"),
+        ("episodes", "eps"),
+        ("survival_rate", "survival"),
+        ("distance_m", "dist m"),
+        ("vel_rms_mps", "vel rms"),
+        ("com_rms_m", "CoM rms m"),
+        ("zmp_rms_m", "ZMP rms m"),
+        ("push_impulse_50_Ns", "J50 N·s"),
+        ("cost_of_transport", "CoT"),
+        ("mean_abs_residual", "|a|"),
+    ]
+    for _, head in cols:
+        table.add_column(head, justify="left" if head in ("agent", "scenario") else "right")
+    for r in report["results"]:
+        table.add_row(*(escape(_fmt(r.get(k))) for k, _ in cols))
+    console.print(table)
+    for r in report["results"]:
+        if "survival_curve" in r:
+            pts = "  ".join(f"{c['impulse_Ns']:g}:{c['survival']:.2f}" for c in r["survival_curve"])
+            console.print(escape(f"{r['agent']} {r['scenario']} survival by N·s  {pts}"))
+    for s in report["skipped"]:
+        console.print(f"[yellow]skipped {escape(s['scenario'])}[/]: {escape(s['reason'])}")
+    for agent, diffs in report["config_mismatches"].items():
+        for d in diffs:
+            text = (
+                f"{agent}: {d['field']} trained {d['trained']!r}, evaluated {d['evaluated']!r} "
+                f"({', '.join(d['scenarios'])})"
+            )
+            console.print(f"[yellow]config mismatch[/] {escape(text)}")
+    console.print(f"wall {report['wall_s']:.1f} s, {report['workers']} worker(s)")
+
+
+def write_csv(report: dict[str, Any], path: str | Path) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["agent", "scenario", "episodes", *METRICS])
+        for r in report["results"]:
+            w.writerow(
+                [
+                    r["agent"],
+                    r["scenario"],
+                    r["episodes"],
+                    *("" if r.get(k) is None else r[k] for k in METRICS),
+                ]
+            )
+
+
+def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
+    """``push_survival.png`` (survival vs impulse per agent) and ``speed_tracking.png``
+    (achieved speed and velocity RMS per commanded speed), for the scenarios that ran."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    push = [r for r in report["results"] if "survival_curve" in r]
+    if push:
+        names = sorted({r["scenario"] for r in push})
+        fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 3.6), squeeze=False)
+        for ax, name in zip(axes[0], names, strict=True):
+            for r in (r for r in push if r["scenario"] == name):
+                c = r["survival_curve"]
+                ax.plot(
+                    [p["impulse_Ns"] for p in c],
+                    [p["survival"] for p in c],
+                    "o-",
+                    label=f"{r['agent']} (50 %: {_fmt(r['push_impulse_50_Ns'])} N·s)",
+                )
+            ax.axhline(0.5, color="grey", lw=0.8, ls="--")
+            ax.set(title=name, xlabel="push impulse (N·s)", ylabel="survival", ylim=(-0.05, 1.05))
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        written.append(out / "push_survival.png")
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+    speed = [r for r in report["results"] if re.fullmatch(r"speed-[\d.]+", r["scenario"])]
+    if speed:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
+        for agent in dict.fromkeys(r["agent"] for r in speed):
+            rows = [r for r in speed if r["agent"] == agent]
+            v = [float(r["scenario"].split("-")[1]) for r in rows]
+            a1.plot(v, [r["speed_mps"] for r in rows], "o-", label=agent)
+            a2.plot(v, [r["vel_rms_mps"] for r in rows], "o-", label=agent)
+        lim = max(float(r["scenario"].split("-")[1]) for r in speed)
+        a1.plot([0, lim], [0, lim], color="grey", lw=0.8, ls="--", label="commanded")
+        a1.set(xlabel="commanded speed (m/s)", ylabel="mean CoM speed (m/s)")
+        a2.set(xlabel="commanded speed (m/s)", ylabel="stride velocity error RMS (m/s)")
+        a1.legend(fontsize=7)
+        fig.tight_layout()
+        written.append(out / "speed_tracking.png")
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+    return written

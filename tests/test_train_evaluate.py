@@ -1,0 +1,198 @@
+"""train.py + evaluate.py end to end: a tiny training run, evaluation against plan-only, worker
+determinism, bad checkpoints, resume, and the residual start of an untrained PPO policy.
+
+One 2048-step training run (2 envs, DummyVecEnv) is shared by the module; evaluations use short
+episodes (``--max-episode-steps``: 40–150 env steps = 0.8–3 s) to stay fast.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import shutil
+import sys
+import zipfile
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # train.py, evaluate.py and agents/ live at the top level
+
+import evaluate  # noqa: E402
+import train  # noqa: E402
+from agents.checkpoints import ALGOS, CheckpointError, atomic_write_json, save_checkpoint  # noqa: E402
+from agents.evaluation import EVAL_ENV, METRICS, Scenario, config_as_json, impulse_at_50  # noqa: E402
+from agents.hyperparams import load_hyperparams  # noqa: E402
+from lipgym.envs import make_config  # noqa: E402
+
+TRAIN_ARGS = [
+    "--env", EVAL_ENV, "--total-timesteps", "2048", "--n-envs", "2", "--checkpoint-freq", "2048",
+    "--eval-freq", "100000", "--no-progress", "--no-subproc",
+]  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory) -> Path:
+    run = tmp_path_factory.mktemp("train") / "run"
+    train.main([*TRAIN_ARGS, "--run-dir", str(run)])
+    return run
+
+
+def _copy(run: Path, dst: Path) -> Path:
+    shutil.copytree(run, dst)
+    return dst
+
+
+def _untrained_run(path: Path, env_kwargs: dict, seed: int = 0) -> Path:
+    """A run directory holding an untrained PPO (agents/ppo.yml) for ``env_kwargs``: the
+    layout train.py writes, without any training step."""
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    hp = load_hyperparams("ppo", EVAL_ENV)
+    venv = DummyVecEnv([lambda: gym.make(EVAL_ENV, **env_kwargs)])
+    venv = VecNormalize(venv, gamma=hp["algo_kwargs"]["gamma"], **hp["normalize"])
+    model = ALGOS["ppo"](hp["policy"], venv, seed=seed, device="cpu", **hp["algo_kwargs"])
+    save_checkpoint(model, path / "final_model.zip")
+    cfg = {
+        "env": EVAL_ENV,
+        "algo": "ppo",
+        "env_kwargs": env_kwargs,
+        "env_config": config_as_json(make_config(None, **env_kwargs)),
+        "hyperparams": hp,
+    }
+    atomic_write_json(path / "config.json", cfg)
+    venv.close()
+    return path
+
+
+def test_train_then_evaluate_flat(trained_run, tmp_path):
+    for name in ("checkpoints/step_2048", "final_model"):
+        assert (trained_run / f"{name}.zip").is_file()
+        assert (trained_run / f"{name}_vecnormalize.pkl").is_file()
+    cfg = json.loads((trained_run / "config.json").read_text())
+    assert cfg["num_timesteps"] == 2048
+    out = tmp_path / "eval.json"
+    evaluate.main(
+        [str(trained_run), "--suite", "flat", "--episodes", "2", "--max-episode-steps", "50",
+         "--json", str(out), "--csv", str(tmp_path / "eval.csv"), "--quiet"]
+    )  # fmt: skip
+    report = json.loads(out.read_text())
+    agents = [r["agent"] for r in report["results"]]
+    assert agents == ["plan-only", "run/final_model"]
+    for r in report["results"]:
+        assert r["scenario"] == "flat" and r["episodes"] == 2
+        assert set(METRICS) <= set(r)
+        assert r["push_impulse_50_Ns"] is None  # not a push scenario
+        for k in set(METRICS) - {"push_impulse_50_Ns"}:
+            assert isinstance(r[k], float | int) and math.isfinite(r[k]), k
+        assert r["survival_rate"] == 1.0 and r["distance_m"] > 0.02
+    assert report["results"][0]["mean_abs_residual"] == 0.0
+    assert report["results"][1]["mean_abs_residual"] > 0.0
+    # trained on the evaluation's config; the episode-length cap is not a mismatch
+    assert report["config_mismatches"] == {"run/final_model": []}
+    assert report["suite"] == "flat" and report["seed"] == 0 and "versions" in report
+    assert len((tmp_path / "eval.csv").read_text().splitlines()) == 3
+
+
+def test_workers_give_identical_results(trained_run):
+    kw = dict(suite="flat", episodes=3, seed=7, max_episode_steps=40)
+    one = evaluate.evaluate([trained_run], workers=1, **kw)
+    two = evaluate.evaluate([trained_run], workers=2, **kw)
+    assert one["results"] == two["results"]
+    assert [r["agent"] for r in one["results"]] == ["plan-only", "run/final_model"]
+
+
+def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
+    run = _copy(trained_run, tmp_path / "corrupt")
+    zpath = run / "final_model.zip"
+    data = zpath.read_bytes()
+    with zipfile.ZipFile(zpath) as zf:  # inside policy.pth: the end record left is that of
+        cut = zf.getinfo("policy.pth").header_offset + 100  # pytorch_variables.pth (a zip too)
+    for size in (len(data) // 2, cut):
+        zpath.write_bytes(data[:size])
+        with pytest.raises(CheckpointError, match=re.escape(f"{zpath}")):
+            evaluate.evaluate([run], episodes=1, max_episode_steps=5)
+    run2 = _copy(trained_run, tmp_path / "corrupt_norm")
+    npath = run2 / "final_model_vecnormalize.pkl"
+    npath.write_bytes(npath.read_bytes()[:100])
+    with pytest.raises(CheckpointError, match=re.escape(f"{npath}")):
+        evaluate.evaluate([run2], episodes=1, max_episode_steps=5)
+
+
+def test_action_size_mismatch_and_config_diff(tmp_path):
+    run = _untrained_run(tmp_path / "plan", {"action": "plan", "plan_zmp_scale": 0.03})
+    with pytest.raises(CheckpointError, match=r"final_model.zip.*action_space \(4,\).*\(12,\)"):
+        evaluate.evaluate([run], episodes=1, max_episode_steps=5)
+    # with the training's action it runs; what still differs is reported field by field, and
+    # what the push scenarios set themselves (push, impulses, ranges, length) is not
+    report = evaluate.evaluate(
+        [run], suite="push", episodes=1, max_episode_steps=3, env_kwargs={"action": "plan"}
+    )
+    (diff,) = report["config_mismatches"]["plan/final_model"]
+    assert diff["field"] == "plan_zmp_scale"
+    assert (diff["trained"], diff["evaluated"]) == (0.03, 0.02)
+    assert diff["scenarios"] == ["push-sagittal", "push-lateral"]
+    assert len(report["results"]) == 4
+
+
+def test_resume_continues_steps_and_optimizer(trained_run, tmp_path, monkeypatch):
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    run = _copy(trained_run, tmp_path / "resume")
+    _, saved, _ = load_from_zip_file(run / "final_model.zip", device="cpu")
+    saved_opt = saved["policy.optimizer"]["state"]
+    loaded = {}
+    real_load = train.load_model
+
+    def spy(*args, **kwargs):
+        model = real_load(*args, **kwargs)
+        state = model.policy.optimizer.state_dict()["state"]
+        loaded["state"] = {k: {n: t.clone() for n, t in v.items()} for k, v in state.items()}
+        return model
+
+    monkeypatch.setattr(train, "load_model", spy)
+    train.main(["--resume", str(run), "--total-timesteps", "4096", "--no-progress", "--no-subproc"])
+    assert loaded["state"].keys() == saved_opt.keys() and saved_opt
+    for k, v in saved_opt.items():
+        for name, t in v.items():
+            assert np.array_equal(loaded["state"][k][name].numpy(), t.numpy()), (k, name)
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["num_timesteps"] == 4096 and cfg["total_timesteps"] == 4096
+    assert len(cfg["resumed"]) == 1
+    model = ALGOS["ppo"].load(run / "final_model.zip", device="cpu")
+    assert model.num_timesteps == 4096
+    _, after, _ = load_from_zip_file(run / "final_model.zip", device="cpu")
+    step0 = float(next(iter(saved_opt.values()))["step"])
+    step1 = float(next(iter(after["policy.optimizer"]["state"].values()))["step"])
+    assert step1 == 2 * step0  # Adam's step count went on from the saved one (one more rollout)
+
+
+def test_untrained_policy_walks_like_plan_only(tmp_path):
+    run = _untrained_run(tmp_path / "fresh", {})
+    report = evaluate.evaluate([run], suite="flat", episodes=3, max_episode_steps=150)
+    base, fresh = report["results"]
+    assert fresh["mean_abs_residual"] < 0.05
+    assert fresh["survival_rate"] == base["survival_rate"] == 1.0
+    assert abs(fresh["distance_m"] - base["distance_m"]) <= 0.1 * base["distance_m"]
+
+
+def test_unavailable_optional_scenario_is_skipped(monkeypatch):
+    def suite(name, *args, **kwargs):
+        return [Scenario("flat"), Scenario("rough", overrides={"terrain": "lava"}, optional=True)]
+
+    monkeypatch.setattr(evaluate, "build_suite", suite)
+    report = evaluate.evaluate([], suite="all", episodes=1, max_episode_steps=5)
+    assert [r["scenario"] for r in report["results"]] == ["flat"]
+    (skip,) = report["skipped"]
+    assert skip["scenario"] == "rough" and "ValueError" in skip["reason"]
+
+
+def test_impulse_at_50_interpolates():
+    curve = [{"impulse_Ns": j, "survival": s} for j, s in ((2, 1.0), (4, 0.75), (6, 0.25))]
+    assert impulse_at_50(curve) == pytest.approx(5.0)
+    assert impulse_at_50(curve[:2]) is None  # never below 50 %
+    assert impulse_at_50([{"impulse_Ns": 2, "survival": 0.0}]) is None  # below from the start
