@@ -1,17 +1,25 @@
-# Two commands on a fresh clone: `make figures` (the main job) and `make test`.
+# Two commands on a fresh clone: `make evaluate` (the main job) and `make test`.
 # Each creates .venv and installs lipgym with its dev extra on first use.
 PYTHON ?= python3
 VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: figures test lint bench clean
+.PHONY: evaluate train figures test lint bench clean
+NPROC := $(shell nproc 2>/dev/null || echo 2)
 
 $(STAMP): pyproject.toml constraints.txt
 	$(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
 	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
+
+evaluate: $(STAMP)
+	MUJOCO_GL=egl $(PY) evaluate.py --suite flat --episodes 10 --workers $(NPROC) \
+		--json results/eval.json --csv results/eval.csv --plot results
+
+train: $(STAMP)
+	$(PY) train.py
 
 figures: $(STAMP)
 	MUJOCO_GL=egl $(PY) -m lipgym.figures --out docs/figures
