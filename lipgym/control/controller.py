@@ -124,6 +124,7 @@ class AnalyticalController:
         self.adjuster = StepAdjuster(self.config.step_adjust, self.config.gait)
         self.contacts = ContactMeasurement()
         self._obs_contacts = ContactMeasurement()
+        self._cache: tuple | None = None
         spec = robot.spec
         self._kp = np.tile(np.asarray(spec.leg_kp), 2)
         self._kd = np.tile(np.asarray(spec.leg_kd), 2)
@@ -155,6 +156,7 @@ class AnalyticalController:
             self.config.gait, feet[0], feet[1], com[:2], com_vel[:2], t0=0.0, command=command
         )
         self.stabilizer.reset()
+        self._cache = None
         self.ik.reset(np.array(data.qpos))
         self._was_contact = np.ones(2, dtype=bool)
         self._com_height = float(com[2])
@@ -188,7 +190,10 @@ class AnalyticalController:
         model, robot = self.robot.model, self.robot
         contacts = measure_contacts(model, data, robot, out=self._obs_contacts)
         com, com_vel = com_state(model, data, robot)
-        return planner.reference(self.time(data)), contacts, com, com_vel
+        ref = planner.reference(self.time(data))
+        # the next step() at the same instant reuses these (nothing moved in between)
+        self._cache = (float(data.time), planner.plan, ref, contacts, com, com_vel)
+        return ref, contacts, com, com_vel
 
     def step(
         self, data: mujoco.MjData, zmp_offset: NDArray[np.float64] | None = None
@@ -203,9 +208,13 @@ class AnalyticalController:
         model, robot = self.robot.model, self.robot
         t = self.time(data)
         planner.update(t)
-        contacts = measure_contacts(model, data, robot, out=self.contacts)
-        com, com_vel = com_state(model, data, robot)
-        ref = planner.reference(t)
+        cache, self._cache = self._cache, None
+        if cache is not None and cache[0] == float(data.time) and cache[1] is planner.plan:
+            ref, contacts, com, com_vel = cache[2:]
+        else:
+            contacts = measure_contacts(model, data, robot, out=self.contacts)
+            com, com_vel = com_state(model, data, robot)
+            ref = planner.reference(t)
         # touchdown events: online step adjustment from the measured state
         touchdown = bool(np.any(ref.contact & ~self._was_contact))
         self._was_contact = ref.contact.copy()

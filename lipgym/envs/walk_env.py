@@ -103,6 +103,19 @@ class G1WalkEnv(gym.Env):
             dtype=np.float32,
         )
         self._slices = self.layout.slices
+        self._obs_buf = np.zeros(self.layout.size)
+        self._rot_buf = np.empty(9)
+        if list(self._slices)[-8:] != [
+            "phase",
+            "contact_plan",
+            "command",
+            "com_error",
+            "dcm_error",
+            "zmp_preview",
+            "next_footsteps",
+            "zmp_error",
+        ]:
+            raise RuntimeError("observation layout changed: update G1WalkEnv._observe")
         self._noise_std = self.layout.noise_std() * cfg.obs_noise
         root = int(self.model.body_jntadr[self.robot.pelvis_id])
         self._qadr = int(self.model.jnt_qposadr[root])
@@ -211,9 +224,11 @@ class G1WalkEnv(gym.Env):
                 data.xfrc_applied[self.robot.pelvis_id, :2] = f
                 mujoco.mj_step(model, data)
             self._out = out
-            if any(data.warning[w].number for w in _UNSTABLE) or not np.all(np.isfinite(data.qpos)):
+            if not math.isfinite(float(data.qpos.sum())):
                 unstable = True
                 break
+        if any(data.warning[w].number for w in _UNSTABLE):
+            unstable = True
         self._steps += 1
         prev_action = self._last_action
         self._last_action = a
@@ -263,45 +278,59 @@ class G1WalkEnv(gym.Env):
     # ------------------------------------------------------------------ observation
     def _observe(self, ref, contacts, com3, vel3) -> NDArray[np.float32]:
         d, sl = self.data, self._slices
-        obs = np.zeros(self.layout.size)
+        obs = self._obs_buf
         q = d.qpos[self._qadr + 3 : self._qadr + 7]
-        rot = np.empty(9)
+        rot = self._rot_buf
         mujoco.mju_quat2Mat(rot, q)
-        rot = rot.reshape(3, 3)
-        obs[sl["gravity"]] = rot.T @ np.array([0.0, 0.0, -1.0])
+        r = rot.reshape(3, 3)
+        obs[sl["gravity"]] = -r[2]  # Rᵀ (0, 0, −1)
         obs[sl["base_ang_vel"]] = d.qvel[self._dadr + 3 : self._dadr + 6]
-        obs[sl["base_lin_vel"]] = rot.T @ d.qvel[self._dadr : self._dadr + 3]
+        obs[sl["base_lin_vel"]] = r.T @ d.qvel[self._dadr : self._dadr + 3]
         obs[sl["joint_pos"]] = d.qpos[self._leg_q] - self._nominal_leg
         obs[sl["joint_vel"]] = d.qvel[self._leg_dof]
         obs[sl["last_action"]] = self._last_action
-        phase = self.controller.planner.plan.stride_phase(self.controller.time(d))
-        obs[sl["phase"]] = (math.sin(2 * math.pi * phase), math.cos(2 * math.pi * phase))
-        obs[sl["contact_plan"]] = ref.contact.astype(float)
-        obs[sl["command"]] = (self.command.vx, self.command.vy, self.command.yaw_rate)
-        yaw = ref.pelvis_yaw
-        om = self.controller.planner.config.omega
-        com, vel = com3[:2], vel3[:2]
-        obs[sl["com_error"]] = np.concatenate(
-            [_rot2(yaw, com - ref.com_pos), _rot2(yaw, vel - ref.com_vel)]
-        )
-        obs[sl["dcm_error"]] = _rot2(yaw, com + vel / om - ref.dcm)
         t = self.controller.time(d)
         plan = self.controller.planner.plan
-        zmps = [ref.zmp] + [
-            np.array([plan.zmp[0](t + dt), plan.zmp[1](t + dt)]) for dt in (0.2, 0.4)
+        phase = 2 * math.pi * plan.stride_phase(t)
+        yaw = ref.pelvis_yaw
+        c, s = math.cos(yaw), math.sin(yaw)
+        om = self.controller.planner.config.omega
+        cx, cy, vx, vy = float(com3[0]), float(com3[1]), float(vel3[0]), float(vel3[1])
+        rx, ry = ref.com_pos.tolist()
+        rvx, rvy = ref.com_vel.tolist()
+        dx, dy = ref.dcm.tolist()
+
+        def h(x: float, y: float) -> tuple[float, float]:  # world → heading frame
+            return c * x + s * y, -s * x + c * y
+
+        tail = [
+            math.sin(phase),
+            math.cos(phase),
+            float(ref.contact[0]),
+            float(ref.contact[1]),
+            self.command.vx,
+            self.command.vy,
+            self.command.yaw_rate,
+            *h(cx - rx, cy - ry),
+            *h(vx - rvx, vy - rvy),
+            *h(cx + vx / om - dx, cy + vy / om - dy),
         ]
-        obs[sl["zmp_preview"]] = np.concatenate([_rot2(yaw, z - com) for z in zmps])
-        pel = d.xpos[self.robot.pelvis_id][:2]
-        steps = ref.next_footsteps
-        rel = _rot2(yaw, steps[:, :2] - pel)
-        dyaw = (steps[:, 2] - yaw + math.pi) % (2 * math.pi) - math.pi
-        obs[sl["next_footsteps"]] = np.column_stack([rel, dyaw]).ravel()
-        zm = contacts.zmp
-        obs[sl["zmp_error"]] = _rot2(yaw, zm - ref.zmp) if np.all(np.isfinite(zm)) else 0.0
+        zx, zy = ref.zmp.tolist()
+        tail += h(zx - cx, zy - cy)
+        for dt in (0.2, 0.4):
+            tail += h(plan.zmp[0](t + dt) - cx, plan.zmp[1](t + dt) - cy)
+        px, py = float(d.xpos[self.robot.pelvis_id][0]), float(d.xpos[self.robot.pelvis_id][1])
+        for fx, fy, fyaw in ref.next_footsteps.tolist():
+            tail += h(fx - px, fy - py)
+            tail.append((fyaw - yaw + math.pi) % (2 * math.pi) - math.pi)
+        mx, my = float(contacts.zmp[0]), float(contacts.zmp[1])
+        tail += h(mx - zx, my - zy) if math.isfinite(mx) and math.isfinite(my) else (0.0, 0.0)
+        obs[sl["phase"].start :] = tail
+        out = obs.copy()
         if self.config.obs_noise > 0:
-            obs += self._noise_std * self.np_random.standard_normal(obs.size)
-        np.clip(obs, -self._obs_bound, self._obs_bound, out=obs)
-        return obs.astype(np.float32)
+            out += self._noise_std * self.np_random.standard_normal(out.size)
+        np.clip(out, -self._obs_bound, self._obs_bound, out=out)
+        return out.astype(np.float32)
 
     # ------------------------------------------------------------------ reward
     def _reward_and_termination(self, ref, contacts, com3, vel3, a, prev_a):
