@@ -46,6 +46,8 @@ class ControllerConfig:
         ik: whole-body IK settings.
         step_adjust: online step adjustment settings.
         control_dt: control period (s); a multiple of the physics time step.
+        ik_every: solve the whole-body IK every this many ticks; in between, the joint targets
+            are extrapolated with the IK velocities (the stabilizer runs every tick).
         velocity_feedforward: add ``k_d q̇_des`` from the IK task velocities.
         torque_feedforward: add static inverse-dynamics torques on hips and knees.
     """
@@ -55,12 +57,15 @@ class ControllerConfig:
     ik: IKConfig = field(default_factory=IKConfig)
     step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
     control_dt: float = 0.01
+    ik_every: int = 2
     velocity_feedforward: bool = True
     torque_feedforward: bool = True
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.control_dt) and 0 < self.control_dt <= 0.1):
             raise ValueError(f"control_dt must be in (0, 0.1] s, got {self.control_dt}")
+        if not (isinstance(self.ik_every, int) and 1 <= self.ik_every <= 10):
+            raise ValueError(f"ik_every must be an int in [1, 10], got {self.ik_every}")
 
 
 @dataclass
@@ -125,6 +130,8 @@ class AnalyticalController:
         self.contacts = ContactMeasurement()
         self._obs_contacts = ContactMeasurement()
         self._cache: tuple | None = None
+        self._ik_cache: tuple | None = None
+        self._tick = -1
         spec = robot.spec
         self._kp = np.tile(np.asarray(spec.leg_kp), 2)
         self._kd = np.tile(np.asarray(spec.leg_kd), 2)
@@ -157,6 +164,8 @@ class AnalyticalController:
         )
         self.stabilizer.reset()
         self._cache = None
+        self._ik_cache = None
+        self._tick = -1
         self.ik.reset(np.array(data.qpos))
         self._was_contact = np.ones(2, dtype=bool)
         self._com_height = float(com[2])
@@ -179,6 +188,47 @@ class AnalyticalController:
         return self.planner
 
     # ------------------------------------------------------------------ tick
+    def _whole_body(self, ref: GaitReference, stab: StabilizerOutput, planner: GaitPlanner):
+        """IK for the plan's targets corrected by the stabilizer; returns ``(ik, q (12,),
+        q̇ (12,), τ_ff (12,))`` (zeros for the feed-forward terms that are off)."""
+        com_t = np.array([*(ref.com_pos + stab.com_offset), self._com_height])
+        foot_pos = np.zeros((2, 3))
+        foot_rot = np.zeros((2, 3, 3))
+        foot_vel = np.zeros((2, 3))
+        foot_w = np.zeros((2, 3))
+        for i in (0, 1):
+            rot = _rot_z(ref.feet[i, 3])
+            off = rot @ self._sole_c[i]
+            sole = ref.feet[i, :3].copy()
+            sole[2] += stab.foot_dz[i]
+            foot_pos[i] = sole - off
+            foot_rot[i] = rot
+            wz = foot_w[i, 2] = ref.feet_rate[i, 3]
+            # body-origin velocity = sole velocity − ω × (sole offset), ω = (0, 0, wz)
+            foot_vel[i] = ref.feet_rate[i, :3] - np.array([-wz * off[1], wz * off[0], 0.0])
+        ik = self.ik.solve(com_t, _rot_z(ref.pelvis_yaw), foot_pos, foot_rot)
+        q = ik.leg_qpos.copy()
+        qd = np.zeros(12)
+        tau = np.zeros(12)
+        if self.config.velocity_feedforward:
+            qd = self.ik.velocities(
+                np.array([*ref.com_vel, 0.0]),
+                np.array([0.0, 0.0, ref.pelvis_yaw_rate]),
+                foot_vel,
+                foot_w,
+            )
+        if self.config.torque_feedforward:
+            forces = np.zeros((2, 3))
+            points = np.zeros((2, 3))
+            share = (stab.force_ratio, 1.0 - stab.force_ratio)
+            for i in (0, 1):
+                if ref.contact[i]:
+                    forces[i, :2] = share[i] * self._mass * ref.com_acc
+                    forces[i, 2] = share[i] * self._mass * planner.config.g
+                points[i, :2] = stab.cop_desired[i]
+            tau = self.ff.torques(self.ik.data, forces, points)
+        return ik, q, qd, tau
+
     def observe(
         self, data: mujoco.MjData
     ) -> tuple[GaitReference, ContactMeasurement, NDArray, NDArray]:
@@ -240,50 +290,20 @@ class AnalyticalController:
             pelvis_tilt=tilt,
             pelvis_tilt_rate=tilt_rate,
         )
-        # whole-body IK targets
-        yaw = ref.pelvis_yaw
-        com_t = np.array([*(ref.com_pos + stab.com_offset), self._com_height])
-        foot_pos = np.zeros((2, 3))
-        foot_rot = np.zeros((2, 3, 3))
-        foot_vel = np.zeros((2, 3))
-        foot_w = np.zeros((2, 3))
-        for i in (0, 1):
-            rot = _rot_z(ref.feet[i, 3])
-            off = rot @ self._sole_c[i]
-            sole = ref.feet[i, :3].copy()
-            sole[2] += stab.foot_dz[i]
-            foot_pos[i] = sole - off
-            foot_rot[i] = rot
-            wz = foot_w[i, 2] = ref.feet_rate[i, 3]
-            # body-origin velocity = sole velocity − ω × (sole offset), ω = (0, 0, wz)
-            foot_vel[i] = ref.feet_rate[i, :3] - np.array([-wz * off[1], wz * off[0], 0.0])
-        ik = self.ik.solve(com_t, _rot_z(yaw), foot_pos, foot_rot)
-        q_des = ik.leg_qpos.copy()
+        self._tick += 1
+        if self._ik_cache is None or self._tick % self.config.ik_every == 0:
+            ik, q_ik, qd, tau = self._whole_body(ref, stab, planner)
+            self._ik_cache = (ik, q_ik, qd, tau, t)
+        else:  # between IK solves: extrapolate the joint targets with the IK velocities
+            ik, q_ik, qd, tau, t_ik = self._ik_cache
+            q_ik = q_ik + qd * (t - t_ik)
+        q_des = q_ik.copy()
         for i in (0, 1):
             q_des[6 * i + 4] += stab.ankle_offsets[i, 0]
             q_des[6 * i + 5] += stab.ankle_offsets[i, 1]
             q_des[6 * i + 0] += stab.hip_offsets[i, 0]
             q_des[6 * i + 1] += stab.hip_offsets[i, 1]
-        extra = np.zeros(12)
-        if self.config.velocity_feedforward:
-            qd = self.ik.velocities(
-                np.array([*ref.com_vel, 0.0]),
-                np.array([0.0, 0.0, ref.pelvis_yaw_rate]),
-                foot_vel,
-                foot_w,
-            )
-            extra += self._kd * qd
-        if self.config.torque_feedforward:
-            g = planner.config.g
-            forces = np.zeros((2, 3))
-            points = np.zeros((2, 3))
-            share = np.array([stab.force_ratio, 1.0 - stab.force_ratio])
-            for i in (0, 1):
-                if ref.contact[i]:
-                    forces[i, :2] = share[i] * self._mass * ref.com_acc
-                    forces[i, 2] = share[i] * self._mass * g
-                points[i, :2] = stab.cop_desired[i]
-            extra += self._ff_mask * self.ff.torques(self.ik.data, forces, points)
+        extra = self._kd * qd + self._ff_mask * tau
         ctrl = self._ctrl
         ctrl[self._leg_act] = q_des + extra / self._kp
         return ControlOutput(
