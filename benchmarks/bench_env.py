@@ -2,6 +2,11 @@
 
     python benchmarks/bench_env.py [--seeds 20] [--steps 1000] [--id lipgym/G1Walk-v0]
         [--random] [--json out.json] [KEY=VALUE ...]
+    python benchmarks/bench_env.py --speed [--speed-steps 2000]
+
+``--speed`` measures, side by side in one run: env steps/s with a zero action in one process;
+the raw physics bound (the same model's ``mj_step`` × substeps per env step, while walking);
+Gymnasium's ``Humanoid-v5``; and a ``SubprocVecEnv`` of 2 (total steps/s and its ratio to one).
 
 Each seed resets the environment (``reset(seed=s)``: the command is drawn from the config's
 ranges) and steps it with a zero action (the plan-only controller) — or with uniform random
@@ -69,6 +74,77 @@ def run(env_id: str, seeds: int, steps: int, random: bool, overrides: dict) -> d
     }
 
 
+def _zero_steps_per_s(env, steps: int) -> float:
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=0)
+    for _ in range(50):  # past the start transfer, walking
+        env.step(zero)
+    tic = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = env.step(zero)
+        if term or trunc:
+            env.reset(seed=1)
+    return steps / (time.perf_counter() - tic)
+
+
+def speed(steps: int = 2000) -> dict:
+    """The side-by-side throughput table (see the module docstring)."""
+    import mujoco
+    from stable_baselines3.common.env_util import make_vec_env
+    from stable_baselines3.common.vec_env import SubprocVecEnv
+
+    env = gym.make("lipgym/G1Walk-v0", max_episode_steps=10**9)
+    one = _zero_steps_per_s(env, steps)
+    inner = env.unwrapped
+    model, data = inner.model, inner.data
+    n_sub = inner.n_ticks * inner.controller.substeps
+    tic = time.perf_counter()
+    for _ in range(steps * n_sub // 4):
+        mujoco.mj_step(model, data)  # the walking state, controls held
+    raw = (steps // 4) / (time.perf_counter() - tic)
+    env.close()
+    hum = gym.make("Humanoid-v5")
+    hum.reset(seed=0)
+    tic = time.perf_counter()
+    for _ in range(steps):
+        _, _, term, trunc, _ = hum.step(hum.action_space.sample())
+        if term or trunc:
+            hum.reset()
+    humanoid = steps / (time.perf_counter() - tic)
+    hum.close()
+    venv = make_vec_env(
+        "lipgym/G1Walk-v0",
+        n_envs=2,
+        seed=0,
+        vec_env_cls=SubprocVecEnv,
+        vec_env_kwargs={"start_method": "fork"},
+    )
+    venv.reset()
+    zero = np.zeros((2, *venv.action_space.shape), dtype=np.float32)
+    for _ in range(50):
+        venv.step(zero)
+    tic = time.perf_counter()
+    for _ in range(steps // 2):
+        venv.step(zero)
+    two = steps / (time.perf_counter() - tic)
+    venv.close()
+    rows = [
+        ("lipgym/G1Walk-v0, zero action, 1 process", one, "must >= 600, target >= 1200"),
+        (f"raw physics bound ({n_sub} mj_step per env step)", raw, ""),
+        ("  env / raw physics", one / raw, "target >= 0.6"),
+        ("gymnasium Humanoid-v5 (random actions)", humanoid, ""),
+        ("SubprocVecEnv of 2, total", two, ""),
+        ("  2 workers / 1 process", two / one, "must >= 1.7"),
+    ]
+    print(f"{'':<52}{'value':>10}")
+    for name, value, target in rows:
+        print(f"{name:<52}{value:>10.2f}  {target}")
+    ok_must = one >= 600 and two / one >= 1.7
+    ok_target = one >= 1200 and one / raw >= 0.6
+    print(f"must: {'ok' if ok_must else 'MISSED'}   target: {'ok' if ok_target else 'MISSED'}")
+    return {"rows": [{"name": n, "value": v, "target": t} for n, v, t in rows]}
+
+
 def main(argv: list[str] | None = None) -> dict:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--id", default="lipgym/G1Walk-v0")
@@ -76,8 +152,16 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--steps", type=int, default=1000)
     p.add_argument("--random", action="store_true", help="uniform random actions, not zero")
     p.add_argument("--json", help="write the rows and the summary here")
+    p.add_argument("--speed", action="store_true", help="the side-by-side throughput table")
+    p.add_argument("--speed-steps", type=int, default=2000)
     p.add_argument("overrides", nargs="*", help="gym.make overrides KEY=VALUE")
     args = p.parse_args(argv)
+    if args.speed:
+        res = speed(args.speed_steps)
+        if args.json:
+            with open(args.json, "w") as fh:
+                json.dump(res, fh, indent=2)
+        return res
     overrides = _overrides(args.overrides)
     overrides.setdefault("max_episode_steps", args.steps)
     res = run(args.id, args.seeds, args.steps, args.random, overrides)
