@@ -26,13 +26,11 @@ Per (agent, scenario) metrics (:func:`aggregate`):
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import json
 import math
 import platform
-import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -49,6 +47,16 @@ from agents.checkpoints import (
     vecnormalize_path,
 )
 from agents.plan_only import PlanOnlyAgent
+from agents.report import print_report, write_csv, write_plots
+from agents.scenarios import (
+    EVAL_ENV,
+    METRICS,
+    SUITES,
+    G,
+    Scenario,
+    build_suite,
+    episode_seed,
+)
 from lipgym.envs import make_config
 from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig
 from lipgym.walk import path_length
@@ -77,147 +85,6 @@ __all__ = [
     "write_plots",
 ]
 
-EVAL_ENV = "lipgym/G1Walk-v0"
-SUITES = ("flat", "speed", "push", "mismatch", "rough")
-SPEEDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)  # m/s, the speed suite
-PUSH_SPEED = 0.25  # m/s forward in the push scenarios
-PUSH_LEVELS = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)  # N·s
-PUSH_STEP = 4  # the pushed step (1 = the first swing): its single support is 3.2–3.8 s
-PUSH_PHASE = 0.3  # push start, fraction of that single support
-SURVIVE_AFTER = 3.0  # s after the push start; the episode ends then (so one push only)
-PUSH_DIRECTIONS = {
-    "push-sagittal": (("forward", 0.0), ("backward", math.pi)),
-    "push-lateral": (("left", math.pi / 2), ("right", -math.pi / 2)),
-}
-G = 9.81
-METRICS = (
-    "survival_rate",
-    "distance_m",
-    "speed_mps",
-    "vel_rms_mps",
-    "com_rms_m",
-    "zmp_rms_m",
-    "push_impulse_50_Ns",
-    "cost_of_transport",
-    "mean_abs_residual",
-    "mean_episode_steps",
-)
-
-
-@dataclass(frozen=True)
-class Scenario:
-    """One evaluation scenario.
-
-    Attributes:
-        name: e.g. ``"speed-0.3"``.
-        env_id: the Gymnasium id.
-        overrides: config overrides (flat names, see :func:`lipgym.envs.make_config`).
-        levels: push impulses (N·s) swept, each with ``episodes`` episodes; None: no sweep.
-        directions: ``(label, angle)`` push directions; episode ``i`` uses ``i mod len``.
-        optional: an env error for it (NotImplementedError/ValueError) skips it, not the run.
-    """
-
-    name: str
-    env_id: str = EVAL_ENV
-    overrides: dict[str, Any] = field(default_factory=dict)
-    levels: tuple[float, ...] | None = None
-    directions: tuple[tuple[str, float], ...] | None = None
-    optional: bool = False
-
-    def episode_overrides(self, level: int | None, index: int) -> dict[str, Any]:
-        """The overrides of one episode: the scenario's plus its push impulse and direction."""
-        out = dict(self.overrides)
-        if self.levels is not None and level is not None:
-            j = self.levels[level]
-            _, angle = self.directions[index % len(self.directions)]
-            out.update(push_impulse_range=(j, j), push_angle_range=(angle, angle))
-        return out
-
-    def describe(self) -> dict[str, Any]:
-        return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
-
-
-def push_time(cfg: WalkEnvConfig, physics_dt: float) -> float:
-    """Start (plan time, s) of the push: ``PUSH_PHASE`` into step ``PUSH_STEP``'s single support,
-    half a physics step before a physics step (on the grid itself rounding drops a substep)."""
-    gait = cfg.controller.gait
-    t_lift = gait.start_duration + (PUSH_STEP - 1) * (gait.single_support + gait.double_support)
-    t = t_lift + PUSH_PHASE * gait.single_support
-    return round(round(t / physics_dt) * physics_dt - 0.5 * physics_dt, 6)
-
-
-def build_suite(
-    suite: str, base: WalkEnvConfig, torso_mass: float, friction: float, physics_dt: float
-) -> list[Scenario]:
-    """The scenarios of ``suite`` (or of every suite for ``"all"``).
-
-    Args:
-        base: the evaluation's env config before scenario overrides (sets the push timing).
-        torso_mass: nominal torso mass (kg): the mismatch adds 20 % of it.
-        friction: nominal floor friction, the pinned value in the other mismatch scenarios.
-        physics_dt: the model's physics step (s).
-    """
-    if suite == "all":
-        return [
-            s for name in SUITES for s in build_suite(name, base, torso_mass, friction, physics_dt)
-        ]
-    if suite == "flat":
-        return [Scenario("flat")]
-    if suite == "speed":
-        return [
-            Scenario(
-                f"speed-{v:g}",
-                overrides={
-                    "vx_range": (v, v),
-                    "vy_range": (0.0, 0.0),
-                    "yaw_rate_range": (0.0, 0.0),
-                },
-            )
-            for v in SPEEDS
-        ]
-    if suite == "push":
-        t = push_time(base, physics_dt)
-        steps = math.ceil(round((t + SURVIVE_AFTER) / base.control_dt, 6))
-        assert t + SURVIVE_AFTER < 2 * t + 0.1, "a second push would fall inside the episode"
-        common = {
-            "vx_range": (PUSH_SPEED, PUSH_SPEED),
-            "vy_range": (0.0, 0.0),
-            "yaw_rate_range": (0.0, 0.0),
-            "push": True,
-            "push_interval_range": (t, t),
-            "max_episode_steps": steps,
-        }
-        return [
-            Scenario(name, overrides=common, levels=PUSH_LEVELS, directions=dirs)
-            for name, dirs in PUSH_DIRECTIONS.items()
-        ]
-    if suite == "mismatch":
-        nominal = {
-            "randomize": True,
-            "friction_range": (friction, friction),
-            "mass_scale_range": (1.0, 1.0),
-            "torso_mass_offset_range": (0.0, 0.0),
-            "kp_scale_range": (1.0, 1.0),
-        }
-        m = 0.2 * torso_mass
-        return [
-            Scenario(
-                "mismatch-torso+20%", overrides={**nominal, "torso_mass_offset_range": (m, m)}
-            ),
-            Scenario("mismatch-friction-0.4", overrides={**nominal, "friction_range": (0.4, 0.4)}),
-            Scenario("mismatch-kp-20%", overrides={**nominal, "kp_scale_range": (0.8, 0.8)}),
-        ]
-    if suite == "rough":
-        return [Scenario("rough", overrides={"terrain": "rough"}, optional=True)]
-    raise ValueError(f"unknown suite {suite!r}; known: {[*SUITES, 'all']}")
-
-
-def episode_seed(seed: int, index: int) -> int:
-    """The env seed of episode ``index``: the same for every agent, scenario and level."""
-    return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
-
-
-# ---------------------------------------------------------------------- config comparison
 _GROUPS = {
     "reward": {f.name for f in dataclasses.fields(RewardWeights)},
     "perturbation": {f.name for f in dataclasses.fields(PerturbationConfig)},
@@ -521,122 +388,3 @@ def versions() -> dict[str, str]:
 
 
 # ---------------------------------------------------------------------- output
-def _fmt(v: Any, digits: int = 3) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, float):
-        return f"{v:.{digits}g}" if abs(v) < 1000 else f"{v:.0f}"
-    return str(v)
-
-
-def print_report(report: dict[str, Any], console=None) -> None:
-    from rich.console import Console
-    from rich.markup import escape
-    from rich.table import Table
-
-    if console is None:
-        console = Console()
-        if not console.is_terminal:  # a pipe or a file: wide enough for the whole table
-            console = Console(width=160)
-    table = Table(
-        title=f"suite {report['suite']}, seed {report['seed']}, "
-        f"{report['episodes_per_scenario']} episodes (per push level)"
-    )
-    cols = [
-        ("agent", "agent"),
-        ("scenario", "scenario"),
-        ("episodes", "eps"),
-        ("survival_rate", "survival"),
-        ("distance_m", "dist m"),
-        ("vel_rms_mps", "vel rms"),
-        ("com_rms_m", "CoM rms m"),
-        ("zmp_rms_m", "ZMP rms m"),
-        ("push_impulse_50_Ns", "J50 N·s"),
-        ("cost_of_transport", "CoT"),
-        ("mean_abs_residual", "|a|"),
-    ]
-    for _, head in cols:
-        table.add_column(head, justify="left" if head in ("agent", "scenario") else "right")
-    for r in report["results"]:
-        table.add_row(*(escape(_fmt(r.get(k))) for k, _ in cols))
-    console.print(table)
-    for r in report["results"]:
-        if "survival_curve" in r:
-            pts = "  ".join(f"{c['impulse_Ns']:g}:{c['survival']:.2f}" for c in r["survival_curve"])
-            console.print(escape(f"{r['agent']} {r['scenario']} survival by N·s  {pts}"))
-    for s in report["skipped"]:
-        console.print(f"[yellow]skipped {escape(s['scenario'])}[/]: {escape(s['reason'])}")
-    for agent, diffs in report["config_mismatches"].items():
-        for d in diffs:
-            text = (
-                f"{agent}: {d['field']} trained {d['trained']!r}, evaluated {d['evaluated']!r} "
-                f"({', '.join(d['scenarios'])})"
-            )
-            console.print(f"[yellow]config mismatch[/] {escape(text)}")
-    console.print(f"wall {report['wall_s']:.1f} s, {report['workers']} worker(s)")
-
-
-def write_csv(report: dict[str, Any], path: str | Path) -> None:
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["agent", "scenario", "episodes", *METRICS])
-        for r in report["results"]:
-            w.writerow(
-                [
-                    r["agent"],
-                    r["scenario"],
-                    r["episodes"],
-                    *("" if r.get(k) is None else r[k] for k in METRICS),
-                ]
-            )
-
-
-def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
-    """``push_survival.png`` (survival vs impulse per agent) and ``speed_tracking.png``
-    (achieved speed and velocity RMS per commanded speed), for the scenarios that ran."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    written = []
-    push = [r for r in report["results"] if "survival_curve" in r]
-    if push:
-        names = sorted({r["scenario"] for r in push})
-        fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 3.6), squeeze=False)
-        for ax, name in zip(axes[0], names, strict=True):
-            for r in (r for r in push if r["scenario"] == name):
-                c = r["survival_curve"]
-                ax.plot(
-                    [p["impulse_Ns"] for p in c],
-                    [p["survival"] for p in c],
-                    "o-",
-                    label=f"{r['agent']} (50 %: {_fmt(r['push_impulse_50_Ns'])} N·s)",
-                )
-            ax.axhline(0.5, color="grey", lw=0.8, ls="--")
-            ax.set(title=name, xlabel="push impulse (N·s)", ylabel="survival", ylim=(-0.05, 1.05))
-            ax.legend(fontsize=7)
-        fig.tight_layout()
-        written.append(out / "push_survival.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
-    speed = [r for r in report["results"] if re.fullmatch(r"speed-[\d.]+", r["scenario"])]
-    if speed:
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
-        for agent in dict.fromkeys(r["agent"] for r in speed):
-            rows = [r for r in speed if r["agent"] == agent]
-            v = [float(r["scenario"].split("-")[1]) for r in rows]
-            a1.plot(v, [r["speed_mps"] for r in rows], "o-", label=agent)
-            a2.plot(v, [r["vel_rms_mps"] for r in rows], "o-", label=agent)
-        lim = max(float(r["scenario"].split("-")[1]) for r in speed)
-        a1.plot([0, lim], [0, lim], color="grey", lw=0.8, ls="--", label="commanded")
-        a1.set(xlabel="commanded speed (m/s)", ylabel="mean CoM speed (m/s)")
-        a2.set(xlabel="commanded speed (m/s)", ylabel="stride velocity error RMS (m/s)")
-        a1.legend(fontsize=7)
-        fig.tight_layout()
-        written.append(out / "speed_tracking.png")
-        fig.savefig(written[-1], dpi=120)
-        plt.close(fig)
-    return written

@@ -1,0 +1,131 @@
+"""Evaluation output: the terminal table (rich), CSV and plots."""
+
+from __future__ import annotations
+
+import csv
+import re
+from pathlib import Path
+from typing import Any
+
+from agents.scenarios import METRICS
+
+
+def _fmt(v: Any, digits: int = 3) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.{digits}g}" if abs(v) < 1000 else f"{v:.0f}"
+    return str(v)
+
+
+def print_report(report: dict[str, Any], console=None) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    if console is None:
+        console = Console()
+        if not console.is_terminal:  # a pipe or a file: wide enough for the whole table
+            console = Console(width=160)
+    table = Table(
+        title=f"suite {report['suite']}, seed {report['seed']}, "
+        f"{report['episodes_per_scenario']} episodes (per push level)"
+    )
+    cols = [
+        ("agent", "agent"),
+        ("scenario", "scenario"),
+        ("episodes", "eps"),
+        ("survival_rate", "survival"),
+        ("distance_m", "dist m"),
+        ("vel_rms_mps", "vel rms"),
+        ("com_rms_m", "CoM rms m"),
+        ("zmp_rms_m", "ZMP rms m"),
+        ("push_impulse_50_Ns", "J50 N·s"),
+        ("cost_of_transport", "CoT"),
+        ("mean_abs_residual", "|a|"),
+    ]
+    for _, head in cols:
+        table.add_column(head, justify="left" if head in ("agent", "scenario") else "right")
+    for r in report["results"]:
+        table.add_row(*(escape(_fmt(r.get(k))) for k, _ in cols))
+    console.print(table)
+    for r in report["results"]:
+        if "survival_curve" in r:
+            pts = "  ".join(f"{c['impulse_Ns']:g}:{c['survival']:.2f}" for c in r["survival_curve"])
+            console.print(escape(f"{r['agent']} {r['scenario']} survival by N·s  {pts}"))
+    for s in report["skipped"]:
+        console.print(f"[yellow]skipped {escape(s['scenario'])}[/]: {escape(s['reason'])}")
+    for agent, diffs in report["config_mismatches"].items():
+        for d in diffs:
+            text = (
+                f"{agent}: {d['field']} trained {d['trained']!r}, evaluated {d['evaluated']!r} "
+                f"({', '.join(d['scenarios'])})"
+            )
+            console.print(f"[yellow]config mismatch[/] {escape(text)}")
+    console.print(f"wall {report['wall_s']:.1f} s, {report['workers']} worker(s)")
+
+
+def write_csv(report: dict[str, Any], path: str | Path) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["agent", "scenario", "episodes", *METRICS])
+        for r in report["results"]:
+            w.writerow(
+                [
+                    r["agent"],
+                    r["scenario"],
+                    r["episodes"],
+                    *("" if r.get(k) is None else r[k] for k in METRICS),
+                ]
+            )
+
+
+def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
+    """``push_survival.png`` (survival vs impulse per agent) and ``speed_tracking.png``
+    (achieved speed and velocity RMS per commanded speed), for the scenarios that ran."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    push = [r for r in report["results"] if "survival_curve" in r]
+    if push:
+        names = sorted({r["scenario"] for r in push})
+        fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 3.6), squeeze=False)
+        for ax, name in zip(axes[0], names, strict=True):
+            for r in (r for r in push if r["scenario"] == name):
+                c = r["survival_curve"]
+                ax.plot(
+                    [p["impulse_Ns"] for p in c],
+                    [p["survival"] for p in c],
+                    "o-",
+                    label=f"{r['agent']} (50 %: {_fmt(r['push_impulse_50_Ns'])} N·s)",
+                )
+            ax.axhline(0.5, color="grey", lw=0.8, ls="--")
+            ax.set(title=name, xlabel="push impulse (N·s)", ylabel="survival", ylim=(-0.05, 1.05))
+            ax.legend(fontsize=7)
+        fig.tight_layout()
+        written.append(out / "push_survival.png")
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+    speed = [r for r in report["results"] if re.fullmatch(r"speed-[\d.]+", r["scenario"])]
+    if speed:
+        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
+        for agent in dict.fromkeys(r["agent"] for r in speed):
+            rows = [r for r in speed if r["agent"] == agent]
+            v = [float(r["scenario"].split("-")[1]) for r in rows]
+            a1.plot(v, [r["speed_mps"] for r in rows], "o-", label=agent)
+            a2.plot(v, [r["vel_rms_mps"] for r in rows], "o-", label=agent)
+        lim = max(float(r["scenario"].split("-")[1]) for r in speed)
+        a1.plot([0, lim], [0, lim], color="grey", lw=0.8, ls="--", label="commanded")
+        a1.set(xlabel="commanded speed (m/s)", ylabel="mean CoM speed (m/s)")
+        a2.set(xlabel="commanded speed (m/s)", ylabel="stride velocity error RMS (m/s)")
+        a1.legend(fontsize=7)
+        fig.tight_layout()
+        written.append(out / "speed_tracking.png")
+        fig.savefig(written[-1], dpi=120)
+        plt.close(fig)
+    return written
