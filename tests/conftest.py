@@ -7,10 +7,20 @@ import os
 os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen rendering; before mujoco is imported
 
 import numpy as np
+import pytest
 from hypothesis import settings
 from hypothesis import strategies as st
 
 from lipgym.lip import PiecewisePolynomial
+
+
+@pytest.fixture(scope="module")
+def robot():
+    """The G1, loaded once per test module (a module may change its model)."""
+    from lipgym.robots import G1, load_model
+
+    return load_model(G1)
+
 
 settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
 settings.load_profile("ci")

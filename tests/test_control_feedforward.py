@@ -7,14 +7,9 @@ import numpy as np
 import pytest
 
 from lipgym.control import StaticFeedforward, WholeBodyIK, measure_contacts
-from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
+from lipgym.robots import LoadedRobot, reset_to_crouch
 
 SETTLE_S = 2.5  # the crouch sways ≈ 2 s on its ankles before it stands still
-
-
-@pytest.fixture(scope="module")
-def robot() -> LoadedRobot:
-    return load_model(G1)
 
 
 @pytest.fixture(scope="module")

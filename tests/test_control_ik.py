@@ -7,12 +7,7 @@ import numpy as np
 import pytest
 
 from lipgym.control import IKConfig, WholeBodyIK
-from lipgym.robots import G1, LoadedRobot, load_model
-
-
-@pytest.fixture(scope="module")
-def robot() -> LoadedRobot:
-    return load_model(G1)
+from lipgym.robots import LoadedRobot
 
 
 def _rz(yaw: float) -> np.ndarray:

@@ -7,16 +7,11 @@ import numpy as np
 import pytest
 
 from lipgym.control import ContactMeasurement, com_state, measure_contacts
-from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
+from lipgym.robots import LoadedRobot, reset_to_crouch
 
 # Holding robot.crouch_ctrl, the G1 sways on its ankles (≈ 0.8 Hz, lightly damped) for ≈ 2 s after
 # the reset: at 0.5 s the ZMP is still 1.4 cm off the CoM projection. 2.5 s leaves < 0.5 mm.
 SETTLE_S = 2.5
-
-
-@pytest.fixture(scope="module")
-def robot() -> LoadedRobot:
-    return load_model(G1)
 
 
 def _settled(robot: LoadedRobot) -> mujoco.MjData:

@@ -26,7 +26,7 @@ from lipgym.control import AnalyticalController
 from lipgym.envs import ENV_IDS, G1WalkEnv, WalkEnvConfig, make_config
 from lipgym.envs.reward import TERMS
 from lipgym.gait import Command
-from lipgym.robots import G1, load_model, reset_to_crouch
+from lipgym.robots import reset_to_crouch
 
 WALK, PUSH = ENV_IDS
 TRACKING = (
@@ -38,11 +38,6 @@ TRACKING = (
     "upright",
 )
 PENALTIES = ("action_magnitude", "action_rate", "torque")
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_model(G1)
 
 
 def make(robot, env_id: str = WALK, **kwargs) -> gym.Env:

@@ -14,14 +14,8 @@ import pytest
 from lipgym.control import measure_contacts
 from lipgym.envs import PerturbationConfig
 from lipgym.envs.perturbations import PushSchedule, RoughTerrain, subtree_masses
-from lipgym.robots import G1, load_model
 
 WALK, PUSH = "lipgym/G1Walk-v0", "lipgym/G1WalkPush-v0"
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_model(G1)
 
 
 def make(robot, env_id: str = WALK, **kwargs) -> gym.Env:

@@ -24,11 +24,6 @@ from lipgym.robots import (
 from lipgym.robots import assets as assets_mod
 
 
-@pytest.fixture(scope="module")
-def robot() -> LoadedRobot:
-    return load_model(G1)
-
-
 @pytest.fixture
 def crouch(robot: LoadedRobot) -> mujoco.MjData:
     data = mujoco.MjData(robot.model)

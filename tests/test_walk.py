@@ -10,13 +10,8 @@ import pytest
 
 from lipgym.control import AnalyticalController, com_state
 from lipgym.gait import Command
-from lipgym.robots import G1, load_model, reset_to_crouch
+from lipgym.robots import reset_to_crouch
 from lipgym.walk import WalkScenario, main, path_length, simulate_walk
-
-
-@pytest.fixture(scope="module")
-def robot():
-    return load_model(G1)
 
 
 def test_walks_5_s_without_falling(robot):
