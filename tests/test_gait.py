@@ -37,15 +37,23 @@ def walk(gp, t_end, dt=0.01, on_tick=None, t_start=0.0):
 
 
 def test_forward_footsteps():
-    prev = Footstep(RIGHT, 0.0, -0.1, 0.0, PathPose(0.0, 0.0, 0.0))
+    prev = Footstep(RIGHT, 0.0, -0.1, 0.0, PathPose(0.0, 0.0, 0.0), advance=0.2)
     step = next_footstep(prev, Command(0.25), CFG)
     assert step.side == LEFT
     assert step.x == pytest.approx(0.25 * CFG.step_duration)
     assert step.y == pytest.approx(CFG.step_width / 2)
-    fast = next_footstep(prev, Command(5.0), CFG)
-    assert fast.x == pytest.approx(CFG.max_step_forward)
-    back = next_footstep(prev, Command(-5.0), CFG)
-    assert back.x == pytest.approx(-CFG.max_step_backward)
+    fast = [prev]
+    for _ in range(8):
+        fast.append(next_footstep(fast[-1], Command(5.0), CFG))
+    advances = [f.advance for f in fast]
+    # accelerates by at most max_step_change per step, up to the longest step
+    assert np.all(np.diff(advances) <= CFG.max_step_change + 1e-12)
+    assert advances[-1] == pytest.approx(CFG.max_step_forward)
+    stand = Footstep(RIGHT, 0.0, -0.1, 0.0, PathPose(0.0, 0.0, 0.0))
+    first = next_footstep(stand, Command(0.5), CFG)
+    assert first.x == pytest.approx(CFG.max_step_change)  # a start from standing ramps up
+    back = Footstep(RIGHT, 0.0, -0.1, 0.0, PathPose(0.0, 0.0, 0.0), advance=-0.1)
+    assert next_footstep(back, Command(-5.0), CFG).x == pytest.approx(-CFG.max_step_backward)
 
 
 def test_lateral_and_turning_keep_feet_apart():

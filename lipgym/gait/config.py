@@ -55,6 +55,7 @@ class GaitConfig:
         max_step_backward: longest backward step (m).
         max_step_lateral: largest lateral displacement of the path per step (m).
         max_step_yaw: largest heading change per step (rad).
+        max_step_change: largest change of the forward step from one step to the next (m).
         min_foot_separation: the feet never come closer than this laterally (m).
         zmp_offset_x: ZMP reference ahead of the sole centre, in the foot frame (m).
         transfer: ``"cubic"`` or ``"quintic"`` ZMP transfer polynomial in double support.
@@ -74,6 +75,7 @@ class GaitConfig:
     max_step_backward: float = 0.15
     max_step_lateral: float = 0.12
     max_step_yaw: float = 0.35
+    max_step_change: float = 0.1
     min_foot_separation: float = 0.14
     zmp_offset_x: float = 0.0
     transfer: str = "quintic"
@@ -93,6 +95,7 @@ class GaitConfig:
         _check("max_step_backward", self.max_step_backward, 0.0, 2.0)
         _check("max_step_lateral", self.max_step_lateral, 0.0, 1.0)
         _check("max_step_yaw", self.max_step_yaw, 0.0, math.pi / 2)
+        _check("max_step_change", self.max_step_change, 0.01, 2.0)
         _check("min_foot_separation", self.min_foot_separation, 0.0, self.step_width)
         _check("zmp_offset_x", self.zmp_offset_x, -0.2, 0.2)
         _check("horizon_steps", self.horizon_steps, 2, 100)

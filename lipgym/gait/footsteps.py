@@ -53,6 +53,7 @@ class Footstep:
     y: float
     yaw: float
     path: PathPose
+    advance: float = 0.0  # forward path advance of the step that placed it (m)
 
     @property
     def xy(self) -> NDArray[np.float64]:
@@ -67,7 +68,12 @@ class Footstep:
         """The same footstep moved by ``(dx, dy)`` in the world (m); the path moves with it."""
         p = self.path
         return Footstep(
-            self.side, self.x + dx, self.y + dy, self.yaw, PathPose(p.x + dx, p.y + dy, p.heading)
+            self.side,
+            self.x + dx,
+            self.y + dy,
+            self.yaw,
+            PathPose(p.x + dx, p.y + dy, p.heading),
+            self.advance,
         )
 
 
@@ -75,11 +81,11 @@ def _side_sign(side: int) -> float:
     return 1.0 if side == LEFT else -1.0
 
 
-def place(path: PathPose, side: int, config: GaitConfig) -> Footstep:
+def place(path: PathPose, side: int, config: GaitConfig, advance: float = 0.0) -> Footstep:
     """The footstep of ``side`` beside the path pose."""
     c, s = math.cos(path.heading), math.sin(path.heading)
     off = _side_sign(side) * 0.5 * config.step_width
-    return Footstep(side, path.x - s * off, path.y + c * off, path.heading, path)
+    return Footstep(side, path.x - s * off, path.y + c * off, path.heading, path, advance)
 
 
 def stance_path_pose(left: Footstep | NDArray, right: Footstep | NDArray) -> PathPose:
@@ -102,6 +108,12 @@ def next_footstep(previous: Footstep, command: Command | None, config: GaitConfi
     T = config.step_duration
     dtheta = float(np.clip(command.yaw_rate * T, -config.max_step_yaw, config.max_step_yaw))
     dx = float(np.clip(command.vx * T, -config.max_step_backward, config.max_step_forward))
+    # accelerate and decelerate gradually: the forward advance changes by at most
+    # max_step_change per step (a start from standing ramps up over a few steps)
+    dx = min(
+        max(dx, previous.advance - config.max_step_change),
+        previous.advance + config.max_step_change,
+    )
     # lateral: only the foot on the side of motion steps out (2 v_y T); the other closes in.
     leading = (command.vy > 0 and side == LEFT) or (command.vy < 0 and side == RIGHT)
     dy = 2.0 * command.vy * T if leading else 0.0
@@ -109,7 +121,7 @@ def next_footstep(previous: Footstep, command: Command | None, config: GaitConfi
     mid = path.heading + 0.5 * dtheta
     c, s = math.cos(mid), math.sin(mid)
     new_path = PathPose(path.x + c * dx - s * dy, path.y + s * dx + c * dy, path.heading + dtheta)
-    return keep_apart(place(new_path, side, config), previous, config)
+    return keep_apart(place(new_path, side, config, dx), previous, config)
 
 
 def keep_apart(step: Footstep, stance: Footstep, config: GaitConfig) -> Footstep:
