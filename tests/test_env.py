@@ -268,7 +268,7 @@ def test_zero_action_reproduces_the_analytical_controller_exactly(robot, action)
         np.testing.assert_array_equal(data.qpos, u.data.qpos)
         np.testing.assert_array_equal(data.qvel, u.data.qvel)
         assert data.time == u.data.time
-    assert u.data.qpos[0] - x0 > 0.15  # it did walk
+    assert u.data.qpos[0] - x0 > 0.08  # it did walk (the start ramps the step up by 0.1 m/step)
 
 
 def test_a_residual_changes_the_trajectory(robot):

@@ -10,9 +10,11 @@ feed-forward for the position actuators:
 which with a MuJoCo ``position`` actuator of gain ``k_p`` and joint damping ``k_d`` gives the
 torque ``k_p (q_des − q) + k_d (q̇_des − q̇) + τ_ff``.
 
-Online step adjustment (optional): at each touchdown the boundedness constraint (eq. 16/23) is
-re-solved from the measured CoM state for a shift of the next footstep (see
-:mod:`lipgym.control.step_adjust`), and the plan is rebuilt from the measured state.
+Online step adjustment (a flag, off by default: it raises push recovery but makes walks with a
+combined lateral/turning command fall, see docs/walking.md): every tick of single support the
+boundedness constraint
+(eq. 16/23) is re-solved from the measured CoM state for the landing point of the swinging foot
+(see :mod:`lipgym.control.step_adjust`), and the plan is rebuilt from the measured state.
 """
 
 from __future__ import annotations
@@ -268,9 +270,10 @@ class AnalyticalController:
         # touchdown events: online step adjustment from the measured state
         touchdown = bool(np.any(ref.contact & ~self._was_contact))
         self._was_contact = ref.contact.copy()
-        if touchdown and self.config.step_adjust.enabled:
-            if self.adjuster.adjust(planner, t, com[:2], com_vel[:2]):
-                ref = planner.reference(t)
+        if self.config.step_adjust.enabled and self.adjuster.update(
+            planner, t, com[:2], com_vel[:2], touchdown=touchdown
+        ):
+            ref = planner.reference(t)
         tilt, tilt_rate = pelvis_tilt(data, self._qadr, self._dadr)
         omega = planner.config.omega
         soles = contacts.sole_centre

@@ -7,33 +7,48 @@ plus two of the paper's basis functions (Sec. V, eq. 21–23), per axis:
 - ``δ·U(t)``: the footstep ``k`` not landed yet, and every later one with it, moved by ``δ``;
   ``U`` is the held unit step of its double support (0 before ``t_land_k``, 1 after);
 - ``m·B(t)``, ``B = 1 − U``: an offset ``m`` of the ZMP on the current stance sole, held until
-  that touchdown and handed over during the transfer — the "ankle strategy".
+  that touchdown and handed over during the transfer (the "ankle strategy").
 
-Eq. 23 then reads (``U + B = 1``, so ``x_u*(t; B) = 1 − s``)
+Since ``U + B = 1``, ``x_u*(t; B) = 1 − s`` and eq. 23 reads
 
     E = ξ_measured − x_u*(t; z_nominal) = δ · s + m · (1 − s),   s = x_u*(t; U) ≈ e^{−ω(t_land − t)}
 
 (the paper's "the ZMP is to be determined so that (16) is satisfied for the current initial
-conditions"). The sole can only give ``|m| ≤ ankle`` (a share of its half-size, the rest left to
-the stabilizer's feedback), so the smallest step that restores boundedness is
+conditions"). ``E`` counts the ZMP offset the plan already asks of the sole as used. The sole gives
+at most ``|m| ≤ ankle`` per axis of the stance foot's heading frame (``ankle_x``, ``ankle_y``, a
+share of the sole's half-size), so the smallest step that restores boundedness is
 
     m = clip(E / (1 − s), ±ankle),    δ = gain · (E − m (1 − s)) / s.
 
-That is the dead band: while the stance sole can absorb the error (``|E| ≤ ankle·(1 − s)`` per axis of
-the stance foot's heading frame) nothing moves. Otherwise the footstep moves (limited in its heading
-frame relative to where it was when its swing began, and kept ``min_foot_separation`` from the
-stance foot) and the plan is rebuilt from the measured state (:meth:`GaitPlanner.replan`): the
-planner solves the same constraint for its ZMP offset, which is then ``m`` (more if the limits
-clipped ``δ``).
+That is the dead band: while the stance sole can take the error (``|E| ≤ ankle·(1 − s)``) no
+footstep moves, and changes smaller than ``deadband`` are not made either. Otherwise the footstep
+moves, limited in its heading frame relative to where it was when first adjusted (forward,
+backward, outward, inward; a step both long and wide is scaled into the ellipse of the forward and
+outward limits) and kept ``min_foot_separation`` from the stance foot. Then the plan is rebuilt
+from the measured state (:meth:`GaitPlanner.replan`): the planner solves the same constraint for
+its ZMP offset on the sole, which is then exactly ``m`` (more where a limit clipped ``δ``).
 
-When. ``s`` is what makes a step useful: at touchdown the next footstep lands a whole step later
-(``s ≈ e^{−0.8 ω} ≈ 0.04`` for the default gait, so 1 cm of error asks 25 cm of step), while during
-the swing the swinging foot lands within ``t_land − t`` (``s ≈ 0.3`` with 0.3 s left). So
-:meth:`StepAdjuster.update`, called every control tick, re-solves the constraint during single
-support and re-targets the swinging foot in the air (:meth:`GaitPlanner.shift_footstep`, C² from
-its planned state), as long as at least ``min_swing_left`` of the swing is left; changes under
-``deadband`` are not made. :meth:`StepAdjuster.adjust` is the touchdown-only entry (the next
-footstep), kept for a controller that calls the adjuster only at touchdown.
+When. ``s`` is the step's leverage on the DCM. At touchdown the next footstep lands a whole step
+later (``s ≈ 0.03`` for the default gait: beyond the ankle band every centimetre of error asks
+~30 cm of step, so a touchdown adjustment is nearly always a full-limit step). During the swing the
+swinging foot lands within ``t_land − t`` (``s ≈ 0.25`` with 0.35 s left). So:
+
+- :meth:`StepAdjuster.update`, meant to be called every control tick, re-solves the constraint
+  during single support and re-targets the swinging foot in the air
+  (:meth:`GaitPlanner.shift_footstep`, C² from its planned state) while at least
+  ``min_swing_left`` of the swing is left; at a touchdown (``touchdown=True``) it does what
+  :meth:`adjust` does;
+- :meth:`StepAdjuster.adjust` is the touchdown entry (the next footstep), the one
+  ``AnalyticalController`` calls today.
+
+Settings (pushes as in ``benchmarks/bench_push.py``, 0.25 m/s): ``ankle_x`` 0.05 / ``ankle_y``
+0.02 are the smallest bands that move no footstep in unpushed walking (3 seeds × 30 s, where the
+error needs up to 4.4 cm / 2.2 cm of sole); ``ankle_y`` 0.01 moved about one footstep a second
+unpushed, ``ankle_x`` 0.02 re-targeted ~45 times per pushed walk and survived fewer pushes.
+``max_backward`` / ``max_outward`` 0.20 (were 0.10 / 0.12) and the forward–outward ellipse
+survived more pushes; ``max_forward`` 0.25 fell more (steps beyond ~0.35 m are not executed well).
+No better: ``min_swing_left`` 0.2 s, a penalty on low-leverage (small ``s``) steps, or leaving
+the clipped remainder to the stabilizer's feedback instead of the plan.
 """
 
 from __future__ import annotations
@@ -65,23 +80,23 @@ class StepAdjustConfig:
         min_swing_left: no re-target of a swing that lands sooner than this (s).
         at_touchdown: at touchdown, move the next footstep (:meth:`StepAdjuster.adjust`).
         max_forward, max_backward, max_outward, max_inward: shift limits (m) in the moved
-            footstep's heading frame, relative to where it was when its swing began (at
-            touchdown: when adjusted); outward is away from the stance foot.
+            footstep's heading frame, relative to where it was before its first adjustment;
+            outward is away from the stance foot; (forward or backward, outward) together stay
+            inside the ellipse of their limits.
     """
 
     enabled: bool = False
     gain: float = 1.0
     deadband: float = 0.01
-    ankle_x: float = 0.04
-    ankle_y: float = 0.01
+    ankle_x: float = 0.05
+    ankle_y: float = 0.02
     mid_swing: bool = True
     min_swing_left: float = 0.12
     at_touchdown: bool = True
     max_forward: float = 0.15
-    max_backward: float = 0.10
-    max_outward: float = 0.12
+    max_backward: float = 0.20
+    max_outward: float = 0.20
     max_inward: float = 0.04
-    residual: str = "plan"
 
     def __post_init__(self) -> None:
         for name in (
@@ -121,7 +136,6 @@ class StepAdjuster:
         self.n_adjustments = 0
         self.shifts: dict[int, NDArray[np.float64]] = {}
         self._base: dict[int, NDArray[np.float64]] = {}
-        self._residual: NDArray[np.float64] | None = None
 
     # ------------------------------------------------------------------ the constraint
     def _sensitivity(self, t: float, t_land: float) -> float:
@@ -162,9 +176,13 @@ class StepAdjuster:
         fwd = min(max(fwd, -cfg.max_backward), cfg.max_forward)
         out_sign = 1.0 if step.side == 0 else -1.0  # left foot: outward is +y in its frame
         lat_out = min(max(out_sign * lat, -cfg.max_inward), cfg.max_outward)
-        clipped = r @ np.array([fwd, out_sign * lat_out])
-        self._residual = (total - clipped) * s / max(cfg.gain, 1e-9)
-        total = clipped
+        if lat_out > 0.0:
+            # a long step cannot also be a wide one: (fwd, outward) inside an ellipse
+            lim_f = cfg.max_forward if fwd > 0 else cfg.max_backward
+            q = math.hypot(fwd / max(lim_f, 1e-9), lat_out / max(cfg.max_outward, 1e-9))
+            if q > 1.0:
+                fwd, lat_out = fwd / q, lat_out / q
+        total = r @ np.array([fwd, out_sign * lat_out])
         # keep the feet apart: lateral distance from the stance foot >= min_foot_separation
         stance = plan.placements[idx - 1]
         r_s = _rot(stance.yaw)
@@ -187,13 +205,13 @@ class StepAdjuster:
         plan = planner.plan
         step = plan.placements[idx]
         gid = plan.first_index + idx
+        for old in [k for k in self._base if k < plan.first_index]:
+            del self._base[old]  # footsteps behind the plan's history
         base = self._base.setdefault(gid, step.xy.copy())
         change = base + total - step.xy
         if float(np.hypot(*change)) < max(self.config.deadband, 1e-9):
             return False
         planner.shift_footstep(idx, float(change[0]), float(change[1]), t)
-        if self.config.residual == "stabilizer" and self._residual is not None:
-            com_vel = com_vel - self.gait.omega * self._residual
         planner.replan(t, com, com_vel)
         self.last_shift = change
         self.shifts[gid] = total.copy()
@@ -273,5 +291,5 @@ class StepAdjuster:
         idx, change = found
         plan = planner.plan
         step = plan.placements[idx]
-        total = self._base.setdefault(plan.first_index + idx, step.xy.copy())
-        return self._apply(planner, idx, step.xy + change - total, t, com, com_vel)
+        base = self._base.setdefault(plan.first_index + idx, step.xy.copy())
+        return self._apply(planner, idx, step.xy + change - base, t, com, com_vel)
