@@ -1,6 +1,12 @@
 """Push-recovery benchmark of the plan-only walking controller (``lipgym.walk.simulate_walk``).
 
-Run ``python benchmarks/bench_push.py [--trials 20] [--quick] [--json curves.json]``.
+Run ``python benchmarks/bench_push.py [--trials 20] [--quick] [--json curves.json]
+[--settings off on per-tick] [--directions x -x y -y]``. The full run (20 trials, 3 settings,
+4 directions, ~1800 walks) took 15 min on one core of the development machine; ``--quick``
+(12 trials, 0.5 N·s bisection) took 8 min and agreed within 0.5 N·s in the sagittal plane.
+Survival depends mostly on the push phase (early forward and late backward pushes are the hard
+ones), so the 50 % point depends on the mix of phases: with 8 trials (phases 10 % and 50 % only)
+it lands on a plateau and reads 2–4 N·s higher in the sagittal plane than with 20.
 
 Protocol. The G1 walks at 0.25 m/s on flat ground (default :class:`~lipgym.gait.GaitConfig`:
 0.8 s start, then 0.6 s single + 0.2 s double support per step). A constant horizontal force at
@@ -10,7 +16,7 @@ index ``i`` (every impulse level and every direction uses the same ones):
 - step ``4 + i mod 4`` (steps 4–7: two with the left foot in stance, two with the right, so the
   lateral directions see as many pushes outward over the stance foot as toward the swing side);
 - push start at ``10 % … 50 %`` into that step's single support (``⌈trials/4⌉`` phases evenly
-  spaced, phase ``i // 4``);
+  spaced, phase ``i // 4``), put half a physics step early so that all 50 substeps are pushed;
 - seed ``i`` (the initial joint perturbation of :class:`~lipgym.walk.WalkScenario`).
 
 A trial survives if the robot has not fallen (``WalkResult.fell``: pelvis below 0.45 m, tilt above
@@ -19,17 +25,27 @@ A trial survives if the robot has not fallen (``WalkResult.fell``: pelvis below 
 ``-y`` right (world frame = initial heading). "sagittal" is the weaker of ``x``/``-x``,
 "lateral" the weaker of ``y``/``-y``.
 
+Settings: ``off`` (``step_adjust=False``), ``on`` (``step_adjust=True``, the controller as it is:
+it calls the step adjuster at touchdown only) and ``per-tick`` (``step_adjust=True`` with
+:meth:`StepAdjuster.update` called every control tick, which re-targets the swinging foot; see
+:class:`PerTickStepAdjust`).
+
 ``impulse_at_50`` finds the impulse (N·s) where survival crosses 50 %: it brackets by doubling
 (or halving) from ``start`` and then bisects until the bracket is ``tol`` wide; the reported
 value interpolates survival linearly between the bracket ends (the highest level measured with
-≥ 50 % survival below the lowest level with < 50 %). Every level measured is kept (the survival
-curve), with the impulse that ``simulate_walk`` actually delivered (``push_delivered_Ns``). All of
-it is deterministic: MuJoCo is deterministic and nothing here is random.
+≥ 50 % survival below the lowest level with < 50 %). Survival is not monotone in the impulse
+everywhere, and laterally it sits on a plateau at exactly 50 % while the pushes toward the swing
+side all survive and those outward over the stance foot all fall: read the curves (``--json``),
+not only the crossing. Every level measured is kept, with the impulse that ``simulate_walk``
+actually delivered (``push_delivered_Ns``). All of it is deterministic (MuJoCo is, and nothing
+here is random) for a given code version: the outcome of single trials near the fall boundary
+changes with floating-point-level changes of the controller.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import platform
@@ -38,7 +54,9 @@ import time
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
 
-from lipgym.control import ControllerConfig
+import lipgym.walk
+from lipgym.control import AnalyticalController, ControllerConfig
+from lipgym.control.sensors import com_state
 from lipgym.gait import Command, GaitConfig, GaitPlanner
 from lipgym.robots import G1, LoadedRobot, load_model
 from lipgym.walk import WalkScenario, simulate_walk
@@ -120,15 +138,55 @@ class Search:
     bracket: tuple[float, float]  # (≥ 50 % survival, < 50 % survival) impulses (N·s)
     curve: list[Level]  # every level measured, sorted by impulse
     wall_s: float
+    per_tick: bool = False
+
+    @property
+    def setting(self) -> str:
+        """``"off"``, ``"on"`` (the controller's touchdown adjustment) or ``"per-tick"``."""
+        return "off" if not self.step_adjust else ("per-tick" if self.per_tick else "on")
 
     def table_row(self) -> dict:
         return {
             "direction": self.direction,
+            "setting": self.setting,
             "step_adjust": self.step_adjust,
+            "per_tick": self.per_tick,
             "impulse_50_Ns": self.impulse_50_Ns,
             "bracket": list(self.bracket),
             "wall_s": self.wall_s,
         }
+
+
+class PerTickStepAdjust(AnalyticalController):
+    """The analytical controller with :meth:`StepAdjuster.update` called every control tick.
+
+    ``controller.py`` calls the step adjuster only at touchdown (:meth:`StepAdjuster.adjust`);
+    re-targeting the swing foot needs it every tick. Until the controller does that itself, this
+    subclass (setting ``per-tick``) calls it before each tick; calling it twice is harmless
+    (a second call right after an adjustment finds nothing left to change).
+    """
+
+    def step(self, data, *args, **kwargs):
+        if self.config.step_adjust.enabled and self.planner is not None:
+            t = self.time(data)
+            self.planner.update(t)
+            com, com_vel = com_state(self.robot.model, data, self.robot)
+            self.adjuster.update(self.planner, t, com[:2], com_vel[:2])
+        return super().step(data, *args, **kwargs)
+
+
+@contextlib.contextmanager
+def per_tick_controller(enabled: bool = True):
+    """Within the block ``simulate_walk`` builds :class:`PerTickStepAdjust` controllers."""
+    if not enabled:
+        yield
+        return
+    saved = lipgym.walk.AnalyticalController
+    lipgym.walk.AnalyticalController = PerTickStepAdjust
+    try:
+        yield
+    finally:
+        lipgym.walk.AnalyticalController = saved
 
 
 def single_supports(n_steps: int, speed: float = SPEED, gait: GaitConfig | None = None):
@@ -181,8 +239,12 @@ def run_trial(
     robot: LoadedRobot,
     config: ControllerConfig | None = None,
     speed: float = SPEED,
+    per_tick: bool = False,
 ) -> TrialResult:
-    """Simulate one trial; survived = not fallen ``SURVIVE_AFTER`` s after the push start."""
+    """Simulate one trial; survived = not fallen ``SURVIVE_AFTER`` s after the push start.
+
+    ``per_tick``: step adjustment every control tick (:class:`PerTickStepAdjust`).
+    """
     scenario = WalkScenario(
         speed=speed,
         duration=trial.push_time + SURVIVE_AFTER,
@@ -194,7 +256,8 @@ def run_trial(
         push_duration=PUSH_DURATION,
         step_adjust=step_adjust,
     )
-    res = simulate_walk(scenario, robot, config)
+    with per_tick_controller(per_tick and step_adjust):
+        res = simulate_walk(scenario, robot, config)
     return TrialResult(
         trial=trial.index,
         survived=not res.fell,
@@ -212,10 +275,12 @@ def survival(
     robot: LoadedRobot,
     config: ControllerConfig | None = None,
     speed: float = SPEED,
+    per_tick: bool = False,
 ) -> Level:
     """Survival fraction at ``impulse`` (N·s) over ``trials``."""
     results = [
-        run_trial(tr, direction, impulse, step_adjust, robot, config, speed) for tr in trials
+        run_trial(tr, direction, impulse, step_adjust, robot, config, speed, per_tick)
+        for tr in trials
     ]
     ok = sum(r.survived for r in results)
     delivered = [r.delivered_Ns for r in results]
@@ -242,6 +307,7 @@ def impulse_at_50(
     lo_limit: float = 0.25,
     hi_limit: float = 64.0,
     log: Callable[[str], None] | None = None,
+    per_tick: bool = False,
 ) -> Search:
     """Impulse (N·s) at which survival falls to 50 %: bracket by doubling/halving, then bisect.
 
@@ -258,13 +324,11 @@ def impulse_at_50(
     def measure(j: float) -> Level:
         j = round(float(j), 6)
         if j not in levels:
-            lv = survival(direction, j, step_adjust, trial_list, robot, config, speed)
+            lv = survival(direction, j, step_adjust, trial_list, robot, config, speed, per_tick)
             levels[j] = lv
             if log:
-                log(
-                    f"  {direction:>2} step_adjust={step_adjust!s:5} {j:7.3f} N·s: "
-                    f"{lv.survived}/{lv.trials} survive"
-                )
+                name = "off" if not step_adjust else ("per-tick" if per_tick else "on")
+                log(f"  {direction:>2} {name:>8} {j:7.3f} N·s: {lv.survived}/{lv.trials} survive")
         return levels[j]
 
     lo, hi = math.nan, math.nan  # lo: ≥ 50 % survival, hi: < 50 %
@@ -304,6 +368,7 @@ def impulse_at_50(
         bracket=(lo, hi),
         curve=[levels[k] for k in sorted(levels)],
         wall_s=time.perf_counter() - wall0,
+        per_tick=per_tick,
     )
 
 
@@ -313,16 +378,28 @@ def unpushed_check(
     robot: LoadedRobot,
     config: ControllerConfig | None = None,
     speed: float = SPEED,
+    per_tick: bool = False,
 ) -> Level:
     """The trials with no push (each walks ``push_time + 3`` s): all should survive."""
-    return survival("x", 0.0, step_adjust, trials, robot, config, speed)
+    return survival("x", 0.0, step_adjust, trials, robot, config, speed, per_tick)
+
+
+SETTINGS = {  # name: (step_adjust, per_tick)
+    "off": (False, False),
+    "on": (True, False),
+    "per-tick": (True, True),
+}
+SETTING_TITLES = {
+    "off": "step adjust off",
+    "on": "on (touchdown)",
+    "per-tick": "on (every tick)",
+}
 
 
 def format_table(searches: Sequence[Search], n_trials: int, speed: float) -> str:
     """Direction × step adjustment → impulse at 50 % survival, plus the sagittal/lateral rows."""
-    by = {(s.direction, s.step_adjust): s for s in searches}
-    settings = sorted({s.step_adjust for s in searches})
-    names = {False: "step adjust off", True: "step adjust on"}
+    by = {(s.direction, s.setting): s for s in searches}
+    settings = [k for k in SETTINGS if any(s.setting == k for s in searches)]
 
     def cell(s: Search | None) -> str:
         if s is None:
@@ -332,24 +409,25 @@ def format_table(searches: Sequence[Search], n_trials: int, speed: float) -> str
             return f"{s.impulse_50_Ns:5.2f} [{lo:g}, {hi:g}]"
         return f"n/a [{lo:g}, {hi:g}]"
 
-    head = f"{'direction':<22}" + "".join(f"{names[k]:>26}" for k in settings)
+    head = f"{'direction':<20}" + "".join(f"{SETTING_TITLES[k]:>24}" for k in settings)
     lines = [
         f"impulse (N·s) at 50 % survival, {n_trials} trials, {speed:g} m/s, "
         f"push {PUSH_DURATION:g} s at the pelvis, survive {SURVIVE_AFTER:g} s",
-        "value [highest ≥50 % level, lowest <50 % level]",
+        "value [highest level with >= 50 % survival, lowest with < 50 %]",
         head,
         "-" * len(head),
     ]
     labels = {"x": "x (forward)", "-x": "-x (backward)", "y": "y (left)", "-y": "-y (right)"}
     for d in DIRECTIONS:
-        if not any((d, k) in by for k in settings):
-            continue
-        lines.append(f"{labels[d]:<22}" + "".join(f"{cell(by.get((d, k))):>26}" for k in settings))
+        if any((d, k) in by for k in settings):
+            lines.append(
+                f"{labels[d]:<20}" + "".join(f"{cell(by.get((d, k))):>24}" for k in settings)
+            )
     for group, dirs in GROUPS.items():
-        row = f"{group + ' (weaker)':<22}"
+        row = f"{group + ' (weaker)':<20}"
         for k in settings:
             vals = [by[(d, k)].impulse_50_Ns for d in dirs if (d, k) in by]
-            row += f"{min(vals):>26.2f}" if vals and len(vals) == len(dirs) else f"{'—':>26}"
+            row += f"{min(vals):>24.2f}" if len(vals) == len(dirs) else f"{'—':>24}"
         lines.append(row)
     return "\n".join(lines)
 
@@ -357,33 +435,43 @@ def format_table(searches: Sequence[Search], n_trials: int, speed: float) -> str
 def main(argv: Sequence[str] | None = None) -> list[Search]:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--trials", type=int, default=None, help="trials per level (default 20)")
-    p.add_argument("--quick", action="store_true", help="8 trials, bisect to 0.5 N·s")
+    p.add_argument(
+        "--quick", action="store_true", help="12 trials (phases 10/30/50 %%), bisect to 0.5 N·s"
+    )
     p.add_argument("--speed", type=float, default=SPEED, help="walking speed (m/s)")
     p.add_argument("--directions", nargs="+", choices=DIRECTIONS, default=list(DIRECTIONS))
     p.add_argument(
-        "--step-adjust", choices=("both", "on", "off"), default="both", help="settings to run"
+        "--settings",
+        nargs="+",
+        choices=list(SETTINGS),
+        default=list(SETTINGS),
+        help="off; on = the controller as it is (adjusts at touchdown); per-tick = "
+        "StepAdjuster.update every control tick (re-targets the swing foot)",
     )
     p.add_argument("--tol", type=float, default=None, help="bisection tolerance (N·s)")
     p.add_argument("--json", help="write the curves to this JSON file")
     p.add_argument("--quiet", action="store_true", help="no per-level progress lines")
     args = p.parse_args(argv)
-    n = args.trials if args.trials is not None else (8 if args.quick else 20)
+    n = args.trials if args.trials is not None else (12 if args.quick else 20)
     tol = args.tol if args.tol is not None else (0.5 if args.quick else 0.25)
-    settings = {"both": (False, True), "on": (True,), "off": (False,)}[args.step_adjust]
     log = None if args.quiet else (lambda s: print(s, flush=True))
     robot = load_model(G1)
     trials = make_trials(n, args.speed, dt=float(robot.model.opt.timestep))
     wall0 = time.perf_counter()
     unpushed = {}
-    for sa in settings:
-        lv = unpushed_check(sa, trials, robot, speed=args.speed)
-        unpushed[sa] = lv
+    for k in args.settings:
+        sa, pt = SETTINGS[k]
+        lv = unpushed_check(sa, trials, robot, speed=args.speed, per_tick=pt)
+        unpushed[k] = lv
         if log:
-            log(f"no push, step_adjust={sa}: {lv.survived}/{lv.trials} survive")
+            log(f"no push, {k}: {lv.survived}/{lv.trials} survive")
     searches = []
     for d in args.directions:
-        for sa in settings:
-            searches.append(impulse_at_50(d, sa, trials, robot, speed=args.speed, tol=tol, log=log))
+        for k in args.settings:
+            sa, pt = SETTINGS[k]
+            searches.append(
+                impulse_at_50(d, sa, trials, robot, speed=args.speed, tol=tol, log=log, per_tick=pt)
+            )
     wall = time.perf_counter() - wall0
     print()
     print(format_table(searches, n, args.speed))
@@ -392,7 +480,8 @@ def main(argv: Sequence[str] | None = None) -> list[Search]:
     ]
     worst = max((abs(a - b) for a, b in delivered), default=0.0)
     print(f"delivered impulse: max |push_delivered_Ns − nominal| = {worst:.2e} N·s")
-    print(f"runs: {len(delivered)} pushed + {n * len(settings)} unpushed, wall {wall:.0f} s")
+    n_unpushed = sum(lv.trials for lv in unpushed.values())
+    print(f"runs: {len(delivered)} pushed + {n_unpushed} unpushed, wall {wall:.0f} s")
     if args.json:
         out = {
             "protocol": {
@@ -404,7 +493,7 @@ def main(argv: Sequence[str] | None = None) -> list[Search]:
             },
             "platform": f"python {platform.python_version()}, {platform.system()}",
             "wall_s": wall,
-            "unpushed": {str(k): asdict(v) for k, v in unpushed.items()},
+            "unpushed": {k: asdict(v) for k, v in unpushed.items()},
             "searches": [
                 {**s.table_row(), "curve": [asdict(lv) for lv in s.curve]} for s in searches
             ],

@@ -203,6 +203,11 @@ def simulate_walk(
         f = scenario.push_impulse / scenario.push_duration
         push_force[:2] = (f * dx, f * dy)
     delivered = 0.0
+    n_phys = 0  # physics steps since walking started
+    push_first = round(scenario.push_time / dt_phys)
+    push_steps = round(scenario.push_duration / dt_phys) if scenario.push_impulse > 0 else 0
+    if push_steps:
+        push_force[:2] *= scenario.push_duration / (push_steps * dt_phys)  # exact impulse
     com_err, zmp_err, outside, torque_ratio = [], [], [], 0.0
     limits = np.concatenate([leg.torque_limits for leg in robot.legs])
     leg_dofs = robot.leg_dof_adr
@@ -224,13 +229,14 @@ def simulate_walk(
         tick_times.append(out.tick_time)
         data.ctrl[:] = out.ctrl
         for _ in range(ctl.substeps):
-            tp = ctl.time(data) - scenario.push_time
-            if 0.0 <= tp < scenario.push_duration - 1e-12:
+            # the push covers whole physics steps, counted (no float time comparison)
+            if push_first <= n_phys < push_first + push_steps:
                 data.xfrc_applied[robot.pelvis_id] = push_force
                 delivered += float(np.hypot(*push_force[:2])) * dt_phys
             else:
                 data.xfrc_applied[robot.pelvis_id] = 0.0
             mujoco.mj_step(model, data)
+            n_phys += 1
         n_tick += 1
         com_err.append(np.sum((out.com[:2] - out.ref.com_pos) ** 2))
         com_path.append(out.com[:2].copy())
@@ -328,9 +334,7 @@ def plot_walk(result: WalkResult, path: str) -> None:
     for side, color in ((0, "tab:green"), (1, "tab:purple")):
         on = feet[:, side, 2] <= 1e-6
         for x, y in np.unique(np.round(feet[on, side, :2], 3), axis=0):  # sole outlines
-            ax.add_patch(
-                Rectangle((x - 0.085, y - 0.03), 0.17, 0.06, fill=False, ec=color, lw=0.8)
-            )
+            ax.add_patch(Rectangle((x - 0.085, y - 0.03), 0.17, 0.06, fill=False, ec=color, lw=0.8))
     ax.plot(s["com_ref"][:, 0], s["com_ref"][:, 1], "k-", lw=1, label="CoM plan")
     ax.plot(s["com"][:, 0], s["com"][:, 1], color="tab:blue", lw=0.8, label="CoM measured")
     ax.plot(s["zmp"][:, 0], s["zmp"][:, 1], color="tab:red", lw=0.4, alpha=0.6, label="ZMP")

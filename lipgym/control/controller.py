@@ -59,7 +59,7 @@ class ControllerConfig:
     ik: IKConfig = field(default_factory=IKConfig)
     step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
     control_dt: float = 0.01
-    ik_every: int = 2
+    ik_every: int = 1
     velocity_feedforward: bool = True
     torque_feedforward: bool = True
 
