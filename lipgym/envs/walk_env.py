@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lipgym.control import AnalyticalController
-from lipgym.control.controller import ControlOutput, pelvis_tilt
+from lipgym.control.controller import pelvis_tilt
 from lipgym.envs.config import WalkEnvConfig, make_config
 from lipgym.envs.observation import ObservationLayout
 from lipgym.envs.perturbations import DomainRandomizer, PushSchedule, RoughTerrain
@@ -128,7 +128,6 @@ class G1WalkEnv(gym.Env):
         self._renderer = None
         self._viewer = None
         self._hfield_stale = False
-        self._out: ControlOutput | None = None
         self.command = Command()
         self._steps = 0
         self._last_action = np.zeros(self.action_size)
@@ -181,7 +180,6 @@ class G1WalkEnv(gym.Env):
         self._com_hist.clear()
         self._step_offset = np.zeros(2)
         self._step_index = -1
-        self._out = None
         obs = self._observe(*self.controller.observe(self.data))
         self._started = True
         info = {"command": np.array([self.command.vx, self.command.vy, self.command.yaw_rate])}
@@ -192,7 +190,7 @@ class G1WalkEnv(gym.Env):
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        if not getattr(self, "_started", False):
+        if not self._started:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
         if a.shape != (self.action_size,):
@@ -223,7 +221,6 @@ class G1WalkEnv(gym.Env):
                 f = self.pushes.force_at(ctl.time(data), dt_phys, heading, self.np_random)
                 data.xfrc_applied[self.robot.pelvis_id, :2] = f
                 mujoco.mj_step(model, data)
-            self._out = out
             if not math.isfinite(float(data.qpos.sum())):
                 unstable = True
                 break
