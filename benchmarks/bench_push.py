@@ -25,10 +25,10 @@ A trial survives if the robot has not fallen (``WalkResult.fell``: pelvis below 
 ``-y`` right (world frame = initial heading). "sagittal" is the weaker of ``x``/``-x``,
 "lateral" the weaker of ``y``/``-y``.
 
-Settings: ``off`` (``step_adjust=False``), ``on`` (``step_adjust=True``, the controller as it is:
-it calls the step adjuster at touchdown only) and ``per-tick`` (``step_adjust=True`` with
-:meth:`StepAdjuster.update` called every control tick, which re-targets the swinging foot; see
-:class:`PerTickStepAdjust`).
+Settings: ``off`` (``step_adjust=False``), ``on`` (``step_adjust=True`` with
+``mid_swing=False``: the next footstep moves at touchdown only) and ``per-tick``
+(``step_adjust=True`` as the controller runs it by default: every control tick of single support
+re-targets the swinging foot, plus the touchdown adjustment).
 
 ``impulse_at_50`` finds the impulse (N·s) where survival crosses 50 %: it brackets by doubling
 (or halving) from ``start`` and then bisects until the bracket is ``tol`` wide; the reported
@@ -45,18 +45,15 @@ changes with floating-point-level changes of the controller.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import platform
 import sys
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
-import lipgym.walk
-from lipgym.control import AnalyticalController, ControllerConfig
-from lipgym.control.sensors import com_state
+from lipgym.control import ControllerConfig
 from lipgym.gait import Command, GaitConfig, GaitPlanner
 from lipgym.robots import G1, LoadedRobot, load_model
 from lipgym.walk import WalkScenario, simulate_walk
@@ -157,36 +154,13 @@ class Search:
         }
 
 
-class PerTickStepAdjust(AnalyticalController):
-    """The analytical controller with :meth:`StepAdjuster.update` called every control tick.
-
-    ``controller.py`` calls the step adjuster only at touchdown (:meth:`StepAdjuster.adjust`);
-    re-targeting the swing foot needs it every tick. Until the controller does that itself, this
-    subclass (setting ``per-tick``) calls it before each tick; calling it twice is harmless
-    (a second call right after an adjustment finds nothing left to change).
-    """
-
-    def step(self, data, *args, **kwargs):
-        if self.config.step_adjust.enabled and self.planner is not None:
-            t = self.time(data)
-            self.planner.update(t)
-            com, com_vel = com_state(self.robot.model, data, self.robot)
-            self.adjuster.update(self.planner, t, com[:2], com_vel[:2])
-        return super().step(data, *args, **kwargs)
-
-
-@contextlib.contextmanager
-def per_tick_controller(enabled: bool = True):
-    """Within the block ``simulate_walk`` builds :class:`PerTickStepAdjust` controllers."""
-    if not enabled:
-        yield
-        return
-    saved = lipgym.walk.AnalyticalController
-    lipgym.walk.AnalyticalController = PerTickStepAdjust
-    try:
-        yield
-    finally:
-        lipgym.walk.AnalyticalController = saved
+def _config_for(config: ControllerConfig | None, per_tick: bool) -> ControllerConfig:
+    """``per_tick=False``: step adjustment at touchdown only (no mid-swing re-targeting)."""
+    config = ControllerConfig() if config is None else config
+    if per_tick:
+        return config
+    sa = replace(config.step_adjust, mid_swing=False)
+    return replace(config, step_adjust=sa)
 
 
 def single_supports(n_steps: int, speed: float = SPEED, gait: GaitConfig | None = None):
@@ -243,7 +217,7 @@ def run_trial(
 ) -> TrialResult:
     """Simulate one trial; survived = not fallen ``SURVIVE_AFTER`` s after the push start.
 
-    ``per_tick``: step adjustment every control tick (:class:`PerTickStepAdjust`).
+    ``per_tick``: step adjustment every control tick (re-targeting the swing), else at touchdown.
     """
     scenario = WalkScenario(
         speed=speed,
@@ -256,8 +230,7 @@ def run_trial(
         push_duration=PUSH_DURATION,
         step_adjust=step_adjust,
     )
-    with per_tick_controller(per_tick and step_adjust):
-        res = simulate_walk(scenario, robot, config)
+    res = simulate_walk(scenario, robot, _config_for(config, per_tick))
     return TrialResult(
         trial=trial.index,
         survived=not res.fell,
