@@ -6,24 +6,18 @@ from __future__ import annotations
 
 import math
 
-import gymnasium as gym
 import mujoco
 import numpy as np
 import pytest
+from envtools import (
+    PUSH,
+    make,
+    zeros,
+)
 
 from lipgym.control import measure_contacts
 from lipgym.envs import PerturbationConfig
 from lipgym.envs.perturbations import PushSchedule, RoughTerrain, subtree_masses
-
-WALK, PUSH = "lipgym/G1Walk-v0", "lipgym/G1WalkPush-v0"
-
-
-def make(robot, env_id: str = WALK, **kwargs) -> gym.Env:
-    return gym.make(env_id, robot=robot, **kwargs)
-
-
-def zeros(env: gym.Env) -> np.ndarray:
-    return np.zeros(env.action_space.shape, dtype=np.float32)
 
 
 def model_arrays(model: mujoco.MjModel) -> dict[str, np.ndarray]:
