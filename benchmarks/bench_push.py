@@ -16,7 +16,7 @@ index ``i`` (every impulse level and every direction uses the same ones):
 - step ``4 + i mod 4`` (steps 4–7: two with the left foot in stance, two with the right, so the
   lateral directions see as many pushes outward over the stance foot as toward the swing side);
 - push start at ``10 % … 50 %`` into that step's single support (``⌈trials/4⌉`` phases evenly
-  spaced, phase ``i // 4``), put half a physics step early so that all 50 substeps are pushed;
+  spaced, phase ``i // 4``), on the physics time grid (``simulate_walk`` counts the pushed steps);
 - seed ``i`` (the initial joint perturbation of :class:`~lipgym.walk.WalkScenario`).
 
 A trial survives if the robot has not fallen (``WalkResult.fell``: pelvis below 0.45 m, tilt above
@@ -184,12 +184,7 @@ def single_supports(n_steps: int, speed: float = SPEED, gait: GaitConfig | None 
 def make_trials(
     n: int = 20, speed: float = SPEED, gait: GaitConfig | None = None, dt: float = PHYSICS_DT
 ) -> list[Trial]:
-    """The ``n`` fixed trials (see the module docstring).
-
-    ``push_time`` is put half a physics step ``dt`` before a physics step: ``simulate_walk``
-    pushes on the substeps with ``0 <= t − push_time < push_duration``, and with ``push_time`` on
-    the time grid itself float rounding drops one substep (0.98 × the impulse was delivered).
-    """
+    """The ``n`` fixed trials (see the module docstring); push times on the ``dt`` grid."""
     if n < 1:
         raise ValueError(f"need at least one trial, got {n}")
     supports = single_supports(max(STEPS), speed, gait)
@@ -200,7 +195,7 @@ def make_trials(
         j = i // len(STEPS)
         frac = PHASES[0] + (PHASES[1] - PHASES[0]) * (j / (n_phase - 1) if n_phase > 1 else 0.0)
         t_lift, t_land, stance = supports[step - 1]
-        push_time = round(round((t_lift + frac * (t_land - t_lift)) / dt) * dt - 0.5 * dt, 6)
+        push_time = round(round((t_lift + frac * (t_land - t_lift)) / dt) * dt, 6)
         out.append(Trial(i, i, step, round(frac, 4), push_time, stance))
     return out
 
