@@ -226,8 +226,8 @@ def test_bench_push_trials_and_delivered_impulse(robot):
         assert sum(t.stance == "left" for t in trials) == 10
         assert {t.phase for t in trials} == {0.1, 0.2, 0.3, 0.4, 0.5}
         dt = robot.model.opt.timestep
-        for t in trials:  # half a physics step before a step: no substep lost to rounding
-            assert (t.push_time / dt) % 1.0 == pytest.approx(0.5, abs=1e-6)
+        for t in trials:  # on the physics time grid (simulate_walk counts the pushed steps)
+            assert t.push_time == pytest.approx(round(t.push_time / dt) * dt, abs=1e-9)
         res = bench.run_trial(trials[0], "x", 3.0, False, robot)
         assert res.survived
         assert res.delivered_Ns == pytest.approx(3.0, rel=1e-9)
