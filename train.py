@@ -137,11 +137,22 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-subproc", action="store_true", help="DummyVecEnv instead of Subproc")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--device", default="cpu")
+    p.add_argument(
+        "--torch-threads",
+        type=int,
+        default=1,
+        help="torch CPU threads (default 1: the env processes need the cores)",
+    )
     return p
 
 
 def main(argv: list[str] | None = None) -> Path:
     args = build_parser().parse_args(argv)
+    if args.torch_threads < 1:
+        raise ValueError(f"--torch-threads must be >= 1, got {args.torch_threads}")
+    import torch
+
+    torch.set_num_threads(args.torch_threads)
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 

@@ -22,12 +22,23 @@ class FixedSeedEvalCallback(EvalCallback):
     """An :class:`EvalCallback` that reseeds its env before every evaluation, so each
     evaluation runs the very same episodes (a fixed scenario)."""
 
-    def __init__(self, eval_seed: int, *args, **kwargs) -> None:
+    def __init__(self, eval_seed: int, *args, eval_at_start: bool = True, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.eval_seed = int(eval_seed)
+        self.eval_at_start = eval_at_start
 
     def _on_step(self) -> bool:
-        if self.eval_freq > 0 and self.n_calls % self.eval_freq == 0:
+        if self.eval_freq <= 0:
+            return super()._on_step()
+        if self.n_calls == 1 and self.eval_at_start and self.eval_freq > 1:
+            # the learning curve's first point: the untrained policy (one vec step in)
+            self.eval_env.seed(self.eval_seed)
+            n_calls, self.n_calls = self.n_calls, self.eval_freq
+            try:
+                return super()._on_step()
+            finally:
+                self.n_calls = n_calls
+        if self.n_calls % self.eval_freq == 0:
             self.eval_env.seed(self.eval_seed)
         return super()._on_step()
 
