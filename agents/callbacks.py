@@ -26,20 +26,52 @@ class FixedSeedEvalCallback(EvalCallback):
         super().__init__(*args, **kwargs)
         self.eval_seed = int(eval_seed)
         self.eval_at_start = eval_at_start
+        self._walk: dict[str, list] = {"timesteps": [], "distance_m": [], "com_error_m": []}
+        self._episode: list[tuple[float, float]] = []  # (CoM x, |CoM − plan|) per step
+        self._distance: list[float] = []
+        self._com_error: list[float] = []
+
+    def _log_success_callback(self, locals_: dict, globals_: dict) -> None:
+        """Also collect, per evaluation episode, the distance walked along the world x axis
+        (the evaluation command is straight forward) and the mean CoM error against the plan."""
+        super()._log_success_callback(locals_, globals_)
+        info = locals_["info"]
+        if "com" in info and "com_ref" in info:
+            com = np.asarray(info["com"])
+            self._episode.append((float(com[0]), float(np.hypot(*(com[:2] - info["com_ref"])))))
+        if locals_["done"] and self._episode:
+            x = [e[0] for e in self._episode]
+            self._distance.append(x[-1] - x[0])
+            self._com_error.append(float(np.mean([e[1] for e in self._episode])))
+            self._episode = []
+
+    def _evaluate(self) -> bool:
+        self.eval_env.seed(self.eval_seed)
+        self._distance, self._com_error, self._episode = [], [], []
+        n = len(self.evaluations_timesteps)
+        out = super()._on_step()
+        if self.log_path is not None and len(self.evaluations_timesteps) > n:
+            self._walk["timesteps"].append(self.num_timesteps)
+            self._walk["distance_m"].append(self._distance)
+            self._walk["com_error_m"].append(self._com_error)
+            np.savez(Path(self.log_path).with_name("walk.npz"), **self._walk)
+            if self._distance:
+                self.logger.record("eval/distance_m", float(np.mean(self._distance)))
+                self.logger.record("eval/com_error_m", float(np.mean(self._com_error)))
+        return out
 
     def _on_step(self) -> bool:
         if self.eval_freq <= 0:
             return super()._on_step()
         if self.n_calls == 1 and self.eval_at_start and self.eval_freq > 1:
             # the learning curve's first point: the untrained policy (one vec step in)
-            self.eval_env.seed(self.eval_seed)
             n_calls, self.n_calls = self.n_calls, self.eval_freq
             try:
-                return super()._on_step()
+                return self._evaluate()
             finally:
                 self.n_calls = n_calls
         if self.n_calls % self.eval_freq == 0:
-            self.eval_env.seed(self.eval_seed)
+            return self._evaluate()
         return super()._on_step()
 
 

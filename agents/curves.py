@@ -1,0 +1,209 @@
+"""Learning curves of train.py runs: episode reward and fixed-seed eval survival vs env steps.
+
+    python -m agents.curves RUN_DIR [RUN_DIR ...] [--labels a b ...] [--plan-only]
+        [--out docs/figures/learning_curves.png] [--json curves.json]
+
+Each run directory of ``train.py`` holds ``eval/evaluations.npz`` (SB3's ``EvalCallback`` log:
+the fixed-seed evaluation episodes' returns and lengths at each evaluation, the first one on the
+untrained policy) and ``tb/`` (TensorBoard: ``rollout/ep_rew_mean``, the training episodes' mean
+return). An evaluation episode *survives* when it reaches the env's episode limit
+(``env_config.max_episode_steps`` in the run's ``config.json``). ``--plan-only`` runs the zero
+residual (the analytical controller, ``prior="plan"``) on the very evaluation episodes of the
+first run (same env id, evaluation overrides and seed) and draws its survival as a line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["RunCurves", "load_run", "plan_only_eval", "plot_learning_curves"]
+
+
+@dataclass(frozen=True)
+class RunCurves:
+    """One run's curves.
+
+    Attributes:
+        name: the label.
+        eval_steps: env steps at each evaluation.
+        eval_return: mean return of the evaluation episodes (the run's own reward).
+        eval_survival: fraction of evaluation episodes that reached the episode limit.
+        train_steps: env steps of each ``rollout/ep_rew_mean`` point ([] without TensorBoard).
+        train_return: mean return of the last 100 training episodes at those steps.
+        num_timesteps: env steps trained (``config.json``; the last eval step if unfinished).
+        wall_time_s: training wall time (``config.json``; None while it runs).
+    """
+
+    name: str
+    eval_steps: list[int]
+    eval_return: list[float]
+    eval_survival: list[float]
+    train_steps: list[int]
+    train_return: list[float]
+    num_timesteps: int
+    wall_time_s: float | None
+
+
+def _tensorboard_scalar(tb_dir: Path, tag: str) -> tuple[list[int], list[float]]:
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    steps: dict[int, float] = {}
+    for events in sorted(tb_dir.rglob("events.out.tfevents.*")):
+        acc = EventAccumulator(str(events.parent), size_guidance={"scalars": 0})
+        acc.Reload()
+        if tag in acc.Tags().get("scalars", []):
+            steps.update({int(e.step): float(e.value) for e in acc.Scalars(tag)})
+    keys = sorted(steps)
+    return keys, [steps[k] for k in keys]
+
+
+def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
+    """The curves of one ``train.py`` run directory.
+
+    Raises:
+        FileNotFoundError: no ``config.json`` or no ``eval/evaluations.npz`` there.
+    """
+    run_dir = Path(run_dir)
+    cfg_path, npz_path = run_dir / "config.json", run_dir / "eval" / "evaluations.npz"
+    for path in (cfg_path, npz_path):
+        if not path.exists():
+            rel = path.relative_to(run_dir)
+            raise FileNotFoundError(f"{run_dir}: no {rel} (not a train.py run?)")
+    cfg = json.loads(cfg_path.read_text())
+    limit = int(cfg["env_config"]["max_episode_steps"])
+    with np.load(npz_path) as d:
+        steps = [int(s) for s in d["timesteps"]]
+        returns = [float(np.mean(r)) for r in d["results"]]
+        survival = [float(np.mean(np.asarray(n) >= limit)) for n in d["ep_lengths"]]
+    train_steps, train_return = _tensorboard_scalar(run_dir / "tb", "rollout/ep_rew_mean")
+    return RunCurves(
+        name=name or run_dir.name,
+        eval_steps=steps,
+        eval_return=returns,
+        eval_survival=survival,
+        train_steps=train_steps,
+        train_return=train_return,
+        num_timesteps=int(cfg.get("num_timesteps", steps[-1] if steps else 0)),
+        wall_time_s=cfg.get("wall_time_s"),
+    )
+
+
+def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
+    """The plan-only controller on the evaluation episodes of ``run_dir``'s training run.
+
+    Rebuilds ``train.py``'s evaluation env (the run's env id, its env kwargs without ``prior``
+    and ``action`` and the evaluation overrides, seeded ``seed + 10000``) and runs as many
+    episodes as the run's evaluations did. Returns ``{"survival", "return", "episodes"}`` (the
+    return under the run's reward weights).
+    """
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from agents.plan_only import PlanOnlyAgent
+    from train import EVAL_OVERRIDES, make_vec_env
+
+    run_dir = Path(run_dir)
+    cfg = json.loads((run_dir / "config.json").read_text())
+    with np.load(run_dir / "eval" / "evaluations.npz") as d:
+        episodes = int(np.asarray(d["ep_lengths"]).shape[1])
+    kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k not in ("prior", "action")}
+    kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
+    seed = int(cfg["seed"]) + 10_000
+    env = make_vec_env(cfg["env"], 1, seed, {**kwargs, **EVAL_OVERRIDES}, subproc=False)
+    env.seed(seed)
+    agent = PlanOnlyAgent(env.action_space)
+    returns, lengths = evaluate_policy(
+        agent, env, n_eval_episodes=episodes, deterministic=True, return_episode_rewards=True
+    )
+    env.close()
+    limit = int(cfg["env_config"]["max_episode_steps"])
+    return {
+        "survival": float(np.mean(np.asarray(lengths) >= limit)),
+        "return": float(np.mean(returns)),
+        "episodes": episodes,
+    }
+
+
+def plot_learning_curves(
+    runs: list[RunCurves], out: str | Path, plan_only: dict[str, float] | None = None
+) -> Path:
+    """Two panels, training episode return and eval survival vs env steps; PNG at ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
+    for run in runs:
+        (line,) = a1.plot(np.asarray(run.train_steps) / 1e6, run.train_return, label=run.name)
+        a2.plot(
+            np.asarray(run.eval_steps) / 1e6,
+            run.eval_survival,
+            "o-",
+            color=line.get_color(),
+            label=run.name,
+        )
+    if plan_only is not None:
+        a2.axhline(
+            plan_only["survival"],
+            color="k",
+            ls="--",
+            lw=1,
+            label=f"plan-only ({plan_only['survival']:.0%})",
+        )
+    a1.set(
+        xlabel="env steps (M)",
+        ylabel="training episode return",
+        title="reward (each run's own weights)",
+    )
+    a2.set(
+        xlabel="env steps (M)",
+        ylabel="eval survival",
+        ylim=(-0.05, 1.05),
+        title="fixed-seed eval episodes",
+    )
+    for ax in (a1, a2):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(out, dpi=120)
+    plt.close(fig)
+    return out
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("runs", nargs="+", help="train.py run directories")
+    p.add_argument("--labels", nargs="*", default=None, help="one per run (default: dir names)")
+    p.add_argument("--plan-only", action="store_true", help="the plan-only survival line")
+    p.add_argument("--out", default="learning_curves.png", help="PNG path")
+    p.add_argument("--json", default=None, help="write the curves here")
+    args = p.parse_args(argv)
+    if args.labels is not None and len(args.labels) != len(args.runs):
+        raise SystemExit(f"--labels: {len(args.labels)} labels for {len(args.runs)} runs")
+    labels = args.labels or [None] * len(args.runs)
+    runs = [load_run(r, n) for r, n in zip(args.runs, labels, strict=True)]
+    base = plan_only_eval(args.runs[0]) if args.plan_only else None
+    path = plot_learning_curves(runs, args.out, base)
+    print(f"wrote {path}")
+    for run in runs:
+        last = run.eval_survival[-1] if run.eval_survival else float("nan")
+        wall = "running" if run.wall_time_s is None else f"{run.wall_time_s / 60:.1f} min"
+        print(f"{run.name:>24}: {run.num_timesteps:>9d} steps, {wall}, eval survival {last:.0%}")
+    report = {"runs": [asdict(r) for r in runs], "plan_only": base}
+    if args.json:
+        from agents.checkpoints import atomic_write_json
+
+        atomic_write_json(args.json, report)
+    return report
+
+
+if __name__ == "__main__":
+    main()
