@@ -11,7 +11,10 @@ env (observation/action spaces: a mismatch is a :class:`CheckpointError`) and it
 reported, the run goes on; the fields a scenario sets itself are expected and not reported). The
 plan-only baseline (``PlanOnlyAgent``, zero residual) always runs on the same scenarios and seeds.
 With no checkpoint given, the shipped one under ``checkpoints/`` (:data:`SHIPPED_CHECKPOINTS`) is
-evaluated if there is one, else only plan-only.
+evaluated if there is one, else only plan-only; with no arguments at all, on every suite, 20
+episodes per scenario (and per push level), one worker per CPU. Each checkpoint acts through the
+control interface it was trained with (:data:`INTERFACE_FIELDS` of its training config: ``prior``,
+``action`` and their scales), unless ``--env-kwargs`` sets them.
 
 Suites (scenarios: see :mod:`agents.evaluation`): ``flat`` (the default command range of
 G1Walk-v0, 1000 steps = 20 s), ``speed`` (``speed-0.1`` … ``speed-0.6``: forward command in m/s),
@@ -38,6 +41,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import os
 import re
 import sys
@@ -50,7 +54,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen video; before mujoco is i
 import gymnasium as gym
 import numpy as np
 
-from agents.checkpoints import CheckpointError, atomic_write_json
+from agents.checkpoints import CheckpointError, atomic_write_json, find_checkpoint, run_dir_of
 from agents.evaluation import (
     EVAL_ENV,
     PLAN_ONLY,
@@ -91,9 +95,47 @@ def shipped_checkpoints(root: Path = SHIPPED_CHECKPOINTS) -> list[Path]:
     return sorted(p for p in root.iterdir() if p.is_dir() and (p / "config.json").exists())
 
 
-def episode_overrides(scenario: Scenario, level: int | None, index: int) -> dict[str, Any]:
-    """User env kwargs, then the scenario's overrides, then the episode-length cap."""
-    out = {**_STATE["env_kwargs"], **scenario.episode_overrides(level, index)}
+#: the control-interface options a checkpoint is evaluated with, taken from its training config
+#: (a scratch policy trained with ``prior="none"`` must act through that prior), unless
+#: ``--env-kwargs`` sets them
+INTERFACE_FIELDS = (
+    "prior",
+    "action",
+    "residual_scale",
+    "none_action_scale",
+    "plan_zmp_scale",
+    "plan_step_scale",
+)
+
+
+def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:
+    """The :data:`INTERFACE_FIELDS` of ``agent``'s training config ({} for plan-only)."""
+    if agent is None or not agent.env_config:
+        return {}
+    return {k: agent.env_config[k] for k in INTERFACE_FIELDS if k in agent.env_config}
+
+
+def _checkpoint_interface(path: str | Path) -> dict[str, Any]:
+    """:data:`INTERFACE_FIELDS` from the ``config.json`` of the run holding checkpoint ``path``
+    ({} where it cannot be read: :func:`load_agent_spec` then names the problem)."""
+    try:
+        cfg = json.loads((run_dir_of(find_checkpoint(path)) / "config.json").read_text())
+    except (OSError, ValueError, CheckpointError):
+        return {}
+    trained = cfg.get("env_config") or {}
+    return {k: trained[k] for k in INTERFACE_FIELDS if k in trained}
+
+
+def episode_overrides(
+    scenario: Scenario, level: int | None, index: int, agent: AgentSpec | None = None
+) -> dict[str, Any]:
+    """The agent's control interface, then the user's env kwargs, then the scenario's
+    overrides, then the episode-length cap."""
+    out = {
+        **agent_interface(agent),
+        **_STATE["env_kwargs"],
+        **scenario.episode_overrides(level, index),
+    }
     cap = _STATE["max_steps"]
     if cap is not None:
         out["max_episode_steps"] = min(out.get("max_episode_steps", cap), cap)
@@ -110,10 +152,11 @@ def _init_worker() -> None:
 def _run_job(job: tuple[int, int, int | None, int]) -> dict[str, Any]:
     a, s, level, index = job
     scenario: Scenario = _STATE["scenarios"][s]
+    agent = _STATE["agents"][a]
     rec = run_episode(
-        _STATE["agents"][a],
+        agent,
         scenario.env_id,
-        episode_overrides(scenario, level, index),
+        episode_overrides(scenario, level, index, agent),
         episode_seed(_STATE["seed"], index),
         robot=_STATE["robot"],
     )
@@ -167,7 +210,7 @@ def mismatches(agent: AgentSpec, scenarios: list[Scenario]) -> list[dict[str, An
         exempt = {dotted(k) for k in own}
         if _STATE["max_steps"] is not None:
             exempt.add("max_episode_steps")
-        kwargs = {**(gym.spec(sc.env_id).kwargs or {}), **episode_overrides(sc, 0, 0)}
+        kwargs = {**(gym.spec(sc.env_id).kwargs or {}), **episode_overrides(sc, 0, 0, agent)}
         diffs = config_diff(agent.env_config, config_as_json(make_config(None, **kwargs)), exempt)
         if agent.env and agent.env != sc.env_id:
             diffs.insert(0, {"field": "env", "trained": agent.env, "evaluated": sc.env_id})
@@ -205,11 +248,13 @@ def evaluate(
         physics_dt=float(robot.model.opt.timestep),
     )
     _STATE["scenarios"] = scenarios
-    probe = make_env(EVAL_ENV, _STATE["env_kwargs"], robot)
-    try:
-        agents = [PLAN_ONLY] + [load_agent_spec(p, probe) for p in checkpoints]
-    finally:
-        probe.close()
+    agents = [PLAN_ONLY]
+    for path in checkpoints:  # each checked against the env it will act in
+        probe = make_env(EVAL_ENV, {**_checkpoint_interface(path), **_STATE["env_kwargs"]}, robot)
+        try:
+            agents.append(load_agent_spec(path, probe))
+        finally:
+            probe.close()
     names = [a.name for a in agents]
     for i, a in enumerate(agents):  # unique names (two runs may share a model stem)
         if names.count(a.name) > 1:
@@ -245,7 +290,7 @@ def evaluate(
         "workers": workers,
         "env_kwargs": _STATE["env_kwargs"],
         "max_episode_steps": max_episode_steps,
-        "agents": [a.describe() for a in agents],
+        "agents": [{**a.describe(), "interface": agent_interface(a)} for a in agents],
         "config_mismatches": {
             a.name: mismatches(a, [scenarios[s] for s in live]) for a in agents if a.path
         },
@@ -270,7 +315,7 @@ def write_videos(report: dict[str, Any], out: str | Path, fps: int = 25) -> list
         level = len(sc.levels) // 2 if sc.levels else None
         for agent in _STATE["agents"]:
             frames: list = []
-            overrides = episode_overrides(sc, level, 0)
+            overrides = episode_overrides(sc, level, 0, agent)
             run_episode(
                 agent,
                 sc.env_id,
@@ -289,10 +334,17 @@ def write_videos(report: dict[str, Any], out: str | Path, fps: int = 25) -> list
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("checkpoints", nargs="*", help="run directories or model zips")
-    p.add_argument("--suite", default="flat", choices=[*SUITES, "all"])
-    p.add_argument("--episodes", type=int, default=10, help="per scenario (per push level)")
+    p.add_argument("--suite", default="all", choices=[*SUITES, "all"], help="default: all")
+    p.add_argument(
+        "--episodes", type=int, default=20, help="per scenario (per push level); default 20"
+    )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--workers", type=int, default=1, help="parallel processes (fork)")
+    p.add_argument(
+        "--workers",
+        type=int,
+        default=os.cpu_count() or 1,
+        help="parallel processes (fork); default: the CPU count",
+    )
     p.add_argument("--json", help="write the report here")
     p.add_argument("--csv", help="write the result table here")
     p.add_argument("--plot", help="write plots into this directory")

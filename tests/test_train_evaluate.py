@@ -98,6 +98,21 @@ def test_train_then_evaluate_flat(trained_run, tmp_path):
     assert len((tmp_path / "eval.csv").read_text().splitlines()) == 3
 
 
+def test_checkpoint_acts_through_its_training_interface(trained_run, tmp_path):
+    run = _copy(trained_run, tmp_path / "scratch")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    cfg["env_config"]["prior"] = "none"  # as if trained from scratch
+    cfg_path.write_text(json.dumps(cfg))
+    report = evaluate.evaluate([run], suite="flat", episodes=1, max_episode_steps=60)
+    assert report["agents"][0]["interface"] == {}
+    assert report["agents"][1]["interface"]["prior"] == "none"
+    assert report["config_mismatches"] == {"scratch/final_model": []}
+    plan, scratch = report["results"]
+    assert plan["distance_m"] > 0.05  # walks (the start transfer is 0.6 s of the 1.2 s)
+    assert abs(scratch["distance_m"]) < 0.5 * plan["distance_m"]  # nominal pose: stands
+
+
 def test_workers_give_identical_results(trained_run):
     kw = dict(suite="flat", episodes=3, seed=7, max_episode_steps=40)
     one = evaluate.evaluate([trained_run], workers=1, **kw)
@@ -124,17 +139,20 @@ def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
 
 
 def test_action_size_mismatch_and_config_diff(tmp_path):
-    run = _untrained_run(tmp_path / "plan", {"action": "plan", "plan_zmp_scale": 0.03})
-    with pytest.raises(CheckpointError, match=r"final_model.zip.*action_space \(4,\).*\(12,\)"):
-        evaluate.evaluate([run], episodes=1, max_episode_steps=5)
-    # with the training's action it runs; what still differs is reported field by field, and
-    # what the push scenarios set themselves (push, impulses, ranges, length) is not
-    report = evaluate.evaluate(
-        [run], suite="push", episodes=1, max_episode_steps=3, env_kwargs={"action": "plan"}
+    run = _untrained_run(
+        tmp_path / "plan", {"action": "plan", "plan_zmp_scale": 0.03, "obs_noise": 0.5}
     )
+    # forcing another action than the training's: the spaces do not fit
+    with pytest.raises(CheckpointError, match=r"final_model.zip.*action_space \(4,\).*\(12,\)"):
+        evaluate.evaluate([run], episodes=1, max_episode_steps=5, env_kwargs={"action": "joint"})
+    # by default it acts through its training interface (action, scales); what still differs is
+    # reported field by field, and what the push scenarios set themselves (push, impulses,
+    # ranges, length) is not
+    report = evaluate.evaluate([run], suite="push", episodes=1, max_episode_steps=3)
+    assert report["agents"][1]["interface"]["plan_zmp_scale"] == 0.03
     (diff,) = report["config_mismatches"]["plan/final_model"]
-    assert diff["field"] == "plan_zmp_scale"
-    assert (diff["trained"], diff["evaluated"]) == (0.03, 0.02)
+    assert diff["field"] == "obs_noise"
+    assert (diff["trained"], diff["evaluated"]) == (0.5, 0.0)
     assert diff["scenarios"] == ["push-sagittal", "push-lateral"]
     assert len(report["results"]) == 4
 
