@@ -1,4 +1,4 @@
-"""Learning curves of train.py runs: episode reward and fixed-seed eval survival vs env steps.
+"""Learning curves of train.py runs: episode reward, fixed-seed eval survival and distance vs steps.
 
     python -m agents.curves RUN_DIR [RUN_DIR ...] [--labels a b ...] [--plan-only]
         [--out docs/figures/learning_curves.png] [--json curves.json]
@@ -34,6 +34,9 @@ class RunCurves:
         eval_steps: env steps at each evaluation.
         eval_return: mean return of the evaluation episodes (the run's own reward).
         eval_survival: fraction of evaluation episodes that reached the episode limit.
+        eval_distance: mean distance walked along the world x axis per evaluation episode (m;
+            the evaluation command is 0.25 m/s straight ahead); [] for runs without
+            ``eval/walk.npz``.
         train_steps: env steps of each ``rollout/ep_rew_mean`` point ([] without TensorBoard).
         train_return: mean return of the last 100 training episodes at those steps.
         num_timesteps: env steps trained (``config.json``; the last eval step if unfinished).
@@ -44,6 +47,7 @@ class RunCurves:
     eval_steps: list[int]
     eval_return: list[float]
     eval_survival: list[float]
+    eval_distance: list[float]
     train_steps: list[int]
     train_return: list[float]
     num_timesteps: int
@@ -81,12 +85,18 @@ def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
         steps = [int(s) for s in d["timesteps"]]
         returns = [float(np.mean(r)) for r in d["results"]]
         survival = [float(np.mean(np.asarray(n) >= limit)) for n in d["ep_lengths"]]
+    distance: list[float] = []
+    walk = run_dir / "eval" / "walk.npz"
+    if walk.exists():
+        with np.load(walk) as d:
+            distance = [float(np.mean(x)) for x in d["distance_m"]]
     train_steps, train_return = _tensorboard_scalar(run_dir / "tb", "rollout/ep_rew_mean")
     return RunCurves(
         name=name or run_dir.name,
         eval_steps=steps,
         eval_return=returns,
         eval_survival=survival,
+        eval_distance=distance,
         train_steps=train_steps,
         train_return=train_return,
         num_timesteps=int(cfg.get("num_timesteps", steps[-1] if steps else 0)),
@@ -99,12 +109,10 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
 
     Rebuilds ``train.py``'s evaluation env (the run's env id, its env kwargs without ``prior``
     and ``action`` and the evaluation overrides, seeded ``seed + 10000``) and runs as many
-    episodes as the run's evaluations did. Returns ``{"survival", "return", "episodes"}`` (the
+    episodes as the run's evaluations did, one after the other in that env as SB3's
+    ``evaluate_policy`` does. Returns ``{"survival", "return", "distance_m", "episodes"}`` (the
     return under the run's reward weights).
     """
-    from stable_baselines3.common.evaluation import evaluate_policy
-
-    from agents.plan_only import PlanOnlyAgent
     from train import EVAL_OVERRIDES, make_vec_env
 
     run_dir = Path(run_dir)
@@ -116,15 +124,25 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     seed = int(cfg["seed"]) + 10_000
     env = make_vec_env(cfg["env"], 1, seed, {**kwargs, **EVAL_OVERRIDES}, subproc=False)
     env.seed(seed)
-    agent = PlanOnlyAgent(env.action_space)
-    returns, lengths = evaluate_policy(
-        agent, env, n_eval_episodes=episodes, deterministic=True, return_episode_rewards=True
-    )
+    env.reset()
+    zero = np.zeros((1, *env.action_space.shape), dtype=np.float32)
+    returns, lengths, distances = [], [], []
+    ret, n, x0 = 0.0, 0, None
+    while len(returns) < episodes:
+        _, reward, done, info = env.step(zero)
+        ret, n = ret + float(reward[0]), n + 1
+        x0 = float(info[0]["com"][0]) if x0 is None else x0
+        if done[0]:
+            returns.append(ret)
+            lengths.append(n)
+            distances.append(float(info[0]["com"][0]) - x0)
+            ret, n, x0 = 0.0, 0, None
     env.close()
     limit = int(cfg["env_config"]["max_episode_steps"])
     return {
         "survival": float(np.mean(np.asarray(lengths) >= limit)),
         "return": float(np.mean(returns)),
+        "distance_m": float(np.mean(distances)),
         "episodes": episodes,
     }
 
@@ -132,7 +150,8 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
 def plot_learning_curves(
     runs: list[RunCurves], out: str | Path, plan_only: dict[str, float] | None = None
 ) -> Path:
-    """Two panels, training episode return and eval survival vs env steps; PNG at ``out``."""
+    """Three panels vs env steps, PNG at ``out``: training episode return, eval survival and
+    eval distance walked (``plan_only``'s survival and distance as dashed lines)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -140,24 +159,22 @@ def plot_learning_curves(
 
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(11, 3.8))
+    fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(15, 3.8))
     for run in runs:
         (line,) = a1.plot(np.asarray(run.train_steps) / 1e6, run.train_return, label=run.name)
-        a2.plot(
-            np.asarray(run.eval_steps) / 1e6,
-            run.eval_survival,
-            "o-",
-            color=line.get_color(),
-            label=run.name,
-        )
+        steps = np.asarray(run.eval_steps) / 1e6
+        a2.plot(steps, run.eval_survival, "o-", color=line.get_color(), label=run.name)
+        if run.eval_distance:
+            a3.plot(steps, run.eval_distance, "o-", color=line.get_color(), label=run.name)
     if plan_only is not None:
-        a2.axhline(
-            plan_only["survival"],
-            color="k",
-            ls="--",
-            lw=1,
-            label=f"plan-only ({plan_only['survival']:.0%})",
-        )
+        for ax, key, fmt in ((a2, "survival", "{:.0%}"), (a3, "distance_m", "{:.2f} m")):
+            value = plan_only[key]
+            ax.axhline(value, color="k", ls="--", lw=1, label=f"plan-only ({fmt.format(value)})")
+    a3.set(
+        xlabel="env steps (M)",
+        ylabel="distance walked per eval episode (m)",
+        title="eval: 0.25 m/s for 20 s",
+    )
     a1.set(
         xlabel="env steps (M)",
         ylabel="training episode return",
@@ -169,7 +186,7 @@ def plot_learning_curves(
         ylim=(-0.05, 1.05),
         title="fixed-seed eval episodes",
     )
-    for ax in (a1, a2):
+    for ax in (a1, a2, a3):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     fig.tight_layout()

@@ -31,7 +31,7 @@ from lipgym.envs import make_config  # noqa: E402
 
 TRAIN_ARGS = [
     "--env", EVAL_ENV, "--total-timesteps", "2048", "--n-envs", "2", "--checkpoint-freq", "2048",
-    "--eval-freq", "100000", "--no-progress", "--no-subproc",
+    "--eval-freq", "100000", "--eval-episodes", "1", "--no-progress", "--no-subproc",
 ]  # fmt: skip
 
 
@@ -111,6 +111,21 @@ def test_checkpoint_acts_through_its_training_interface(trained_run, tmp_path):
     plan, scratch = report["results"]
     assert plan["distance_m"] > 0.05  # walks (the start transfer is 0.6 s of the 1.2 s)
     assert abs(scratch["distance_m"]) < 0.5 * plan["distance_m"]  # nominal pose: stands
+
+
+def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
+    from agents.curves import load_run, plan_only_eval, plot_learning_curves
+
+    run = load_run(trained_run, "residual")
+    # the eval callback's first evaluation is of the untrained policy, one vec step in
+    assert run.eval_steps[0] == 2 and run.num_timesteps == 2048
+    assert run.eval_survival[0] == 1.0 and run.eval_distance[0] > 3.0  # 20 s at 0.25 m/s
+    assert run.train_steps and all(math.isfinite(v) for v in run.train_return)
+    plan = plan_only_eval(trained_run)  # the same evaluation episode, zero residual
+    assert plan["episodes"] == 1 and plan["survival"] == run.eval_survival[0]
+    assert abs(plan["distance_m"] - run.eval_distance[0]) < 0.05
+    png = plot_learning_curves([run], tmp_path / "curves.png", plan)
+    assert png.stat().st_size > 10_000
 
 
 def test_workers_give_identical_results(trained_run):
