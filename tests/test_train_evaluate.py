@@ -128,6 +128,24 @@ def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
     assert png.stat().st_size > 10_000
 
 
+def test_ship_copies_one_checkpoint(trained_run, tmp_path):
+    from agents.checkpoints import find_checkpoint, load_model
+    from agents.ship import ship
+
+    with pytest.raises(ValueError, match="max-mb"):
+        ship(trained_run, tmp_path / "big", step="2048", max_mb=0.01)
+    assert not (tmp_path / "big").exists()
+    with pytest.raises(ValueError, match="--step"):
+        ship(trained_run, tmp_path / "bad", step="latest")
+    out = ship(trained_run, tmp_path / "shipped", step="2048")
+    names = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
+    assert {"final_model.zip", "final_model_vecnormalize.pkl", "config.json"} <= names
+    assert "eval/evaluations.npz" in names and any(n.startswith("tb/") for n in names)
+    cfg = json.loads((out / "config.json").read_text())
+    assert cfg["shipped_from"]["num_timesteps"] == 2048
+    assert load_model(find_checkpoint(out), "ppo").num_timesteps == 2048
+
+
 def test_workers_give_identical_results(trained_run):
     kw = dict(suite="flat", episodes=3, seed=7, max_episode_steps=40)
     one = evaluate.evaluate([trained_run], workers=1, **kw)

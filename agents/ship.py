@@ -1,0 +1,91 @@
+"""Copy one checkpoint of a train.py run into a small, self-contained run directory to ship.
+
+    python -m agents.ship RUN_DIR OUT_DIR [--step final|best|N] [--max-mb 5]
+
+``OUT_DIR`` gets what evaluation and the learning curves read, and nothing else:
+``final_model.zip`` (the chosen model: the run's final model, its best one, or
+``checkpoints/step_<N>.zip``) with its ``final_model_vecnormalize.pkl``, ``config.json`` (the
+run's, plus ``shipped_from``: the source file and its env steps), ``eval/`` (the fixed-seed
+evaluation logs) and ``tb/`` (TensorBoard). The copy is refused (``ValueError``, nothing written)
+if the model and its VecNormalize exceed ``--max-mb``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import tempfile
+from pathlib import Path
+
+from agents.checkpoints import CheckpointError, atomic_write_json, vecnormalize_path
+
+__all__ = ["ship"]
+
+
+def _model_path(run_dir: Path, step: str) -> Path:
+    if step == "final":
+        path = run_dir / "final_model.zip"
+    elif step == "best":
+        path = run_dir / "best" / "best_model.zip"
+    elif step.isdigit():
+        path = run_dir / "checkpoints" / f"step_{int(step)}.zip"
+    else:
+        raise ValueError(f"--step must be 'final', 'best' or a step count, got {step!r}")
+    if not path.exists():
+        raise CheckpointError(f"{path} does not exist")
+    return path
+
+
+def ship(
+    run_dir: str | Path, out_dir: str | Path, step: str = "final", max_mb: float = 5.0
+) -> Path:
+    """Copy ``run_dir``'s checkpoint ``step`` into ``out_dir`` (replaced as a whole, atomically
+    renamed into place); returns ``out_dir``."""
+    from stable_baselines3.common.save_util import load_from_zip_file
+
+    run_dir, out_dir = Path(run_dir), Path(out_dir)
+    cfg = json.loads((run_dir / "config.json").read_text())
+    model = _model_path(run_dir, step)
+    norm = vecnormalize_path(model)
+    files = [model] + ([norm] if norm.exists() else [])
+    size_mb = sum(f.stat().st_size for f in files) / 2**20
+    if size_mb > max_mb:
+        raise ValueError(f"{model}: {size_mb:.1f} MB with its VecNormalize, over --max-mb {max_mb}")
+    data, _, _ = load_from_zip_file(model, device="cpu", load_data=True)
+    steps = int(data["num_timesteps"])
+    out_dir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}-", dir=out_dir.parent))
+    try:
+        shutil.copy2(model, tmp / "final_model.zip")
+        if norm.exists():
+            shutil.copy2(norm, vecnormalize_path(tmp / "final_model.zip"))
+        for sub in ("eval", "tb"):
+            if (run_dir / sub).is_dir():
+                shutil.copytree(run_dir / sub, tmp / sub)
+        cfg["shipped_from"] = {"path": str(model), "num_timesteps": steps}
+        atomic_write_json(tmp / "config.json", cfg)
+        if out_dir.exists():
+            shutil.rmtree(out_dir)
+        tmp.rename(out_dir)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out_dir
+
+
+def main(argv: list[str] | None = None) -> Path:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("run_dir")
+    p.add_argument("out_dir")
+    p.add_argument("--step", default="final", help="final (default), best, or a step count")
+    p.add_argument("--max-mb", type=float, default=5.0, help="size limit of model + VecNormalize")
+    args = p.parse_args(argv)
+    out = ship(args.run_dir, args.out_dir, args.step, args.max_mb)
+    total = sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 2**20
+    print(f"shipped {args.run_dir} ({args.step}) to {out}: {total:.1f} MB")
+    return out
+
+
+if __name__ == "__main__":
+    main()
