@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: evaluate train figures test lint bench clean
+.PHONY: evaluate results train figures test lint bench clean
 NPROC := $(shell nproc 2>/dev/null || echo 2)
 
 $(STAMP): pyproject.toml constraints.txt
@@ -14,9 +14,20 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
+# the shipped residual (checkpoints/) vs plan-only on every suite, 5 episodes per point
+# (a few minutes); `make results` is the full 20-episode evaluation behind docs/results.md
 evaluate: $(STAMP)
-	MUJOCO_GL=egl $(PY) evaluate.py --suite flat --episodes 10 --workers $(NPROC) \
+	MUJOCO_GL=egl $(PY) evaluate.py --suite all --episodes 5 --workers $(NPROC) \
 		--json results/eval.json --csv results/eval.csv --plot results
+
+RESULT_RUNS := checkpoints/residual-ppo checkpoints/ablations/scratch \
+	checkpoints/ablations/no-plan-reward
+results: $(STAMP)
+	MUJOCO_GL=egl $(PY) evaluate.py $(RESULT_RUNS) --suite all --episodes 20 --workers $(NPROC) \
+		--json docs/results/eval.json --csv docs/results/eval.csv --plot docs/figures/results
+	$(PY) -m agents.curves $(RESULT_RUNS) --labels residual "scratch (prior=none)" \
+		"residual, no plan reward" --plan-only --out docs/figures/results/learning_curves.png \
+		--json docs/results/curves.json
 
 train: $(STAMP)
 	$(PY) train.py
