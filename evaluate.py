@@ -55,6 +55,7 @@ import gymnasium as gym
 import numpy as np
 
 from agents.checkpoints import CheckpointError, atomic_write_json, find_checkpoint, run_dir_of
+from agents.compare import vs_plan_only
 from agents.evaluation import (
     EVAL_ENV,
     PLAN_ONLY,
@@ -281,7 +282,7 @@ def evaluate(
             results.append(
                 {"agent": agent.name, "scenario": scenarios[s].name, **aggregate(eps, scenarios[s])}
             )
-    return {
+    report = {
         "results": results,
         "suite": suite,
         "seed": int(seed),
@@ -299,6 +300,8 @@ def evaluate(
         "versions": versions(),
         "wall_s": time.perf_counter() - t0,
     }
+    report["vs_plan_only"] = vs_plan_only(report)
+    return report
 
 
 def write_videos(report: dict[str, Any], out: str | Path, fps: int = 25) -> list[Path]:

@@ -49,6 +49,16 @@ def print_report(report: dict[str, Any], console=None) -> None:
     for r in report["results"]:
         table.add_row(*(escape(_fmt(r.get(k))) for k, _ in cols))
     console.print(table)
+    rows = report.get("vs_plan_only") or []
+    if rows:
+        vs = Table(title="vs plan-only (same scenarios and seeds)")
+        for head in ("agent", "scenario", "metric", "plan-only", "agent value", "target", "met"):
+            vs.add_column(head)
+        for r in rows:
+            met = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[r["met"]]
+            cells = (r["agent"], r["scenario"], r["metric"], _fmt(r["plan_only"]), _fmt(r["value"]))
+            vs.add_row(*(escape(c) for c in cells), escape(r["target"]), met)
+        console.print(vs)
     for r in report["results"]:
         if "survival_curve" in r:
             pts = "  ".join(f"{c['impulse_Ns']:g}:{c['survival']:.2f}" for c in r["survival_curve"])

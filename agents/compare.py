@@ -1,0 +1,90 @@
+"""Each checkpoint against plan-only, scenario by scenario, with the targets of the benchmark.
+
+Targets (same scenarios and seeds for both agents):
+
+- push (``push-sagittal``, ``push-lateral``): the impulse at 50 % survival at least twice
+  plan-only's;
+- flat and speed (``flat``, ``speed-*``): survival and velocity tracking (stride velocity error
+  RMS) no worse than plan-only's;
+- mismatch (``mismatch-*``): survival at least plan-only's + 20 percentage points;
+- rough: reported, no target.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from agents.plan_only import PlanOnlyAgent
+
+__all__ = ["markdown_comparison", "vs_plan_only"]
+
+PLAN_ONLY_NAME = PlanOnlyAgent.name
+PUSH_RATIO = 2.0
+MISMATCH_MARGIN = 0.20
+
+
+def _rows_for(scenario: str, plan: dict[str, Any], agent: dict[str, Any]) -> list[dict]:
+    def row(metric: str, target: str, met: bool | None) -> dict[str, Any]:
+        return {
+            "agent": agent["agent"],
+            "scenario": scenario,
+            "metric": metric,
+            "plan_only": plan.get(metric),
+            "value": agent.get(metric),
+            "target": target,
+            "met": met,
+        }
+
+    if scenario.startswith("push-"):
+        p, a = plan.get("push_impulse_50_Ns"), agent.get("push_impulse_50_Ns")
+        met = None if p is None or a is None else a >= PUSH_RATIO * p
+        return [row("push_impulse_50_Ns", f">= {PUSH_RATIO:g}x plan-only", met)]
+    if scenario == "flat" or scenario.startswith("speed-"):
+        out = [
+            row(
+                "survival_rate",
+                ">= plan-only",
+                agent["survival_rate"] >= plan["survival_rate"],
+            )
+        ]
+        p, a = plan.get("vel_rms_mps"), agent.get("vel_rms_mps")
+        out.append(row("vel_rms_mps", "<= plan-only", None if p is None or a is None else a <= p))
+        return out
+    if scenario.startswith("mismatch-"):
+        met = agent["survival_rate"] >= plan["survival_rate"] + MISMATCH_MARGIN - 1e-12
+        return [row("survival_rate", f">= plan-only + {MISMATCH_MARGIN:.0%}", met)]
+    return [row("survival_rate", "—", None)]
+
+
+def vs_plan_only(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """Rows ``{agent, scenario, metric, plan_only, value, target, met}`` for every checkpoint
+    and scenario of an :func:`evaluate.evaluate` report (``met`` None: no target or no value)."""
+    plan = {r["scenario"]: r for r in report["results"] if r["agent"] == PLAN_ONLY_NAME}
+    rows: list[dict[str, Any]] = []
+    for r in report["results"]:
+        if r["agent"] != PLAN_ONLY_NAME and r["scenario"] in plan:
+            rows.extend(_rows_for(r["scenario"], plan[r["scenario"]], r))
+    return rows
+
+
+def _cell(v: Any) -> str:
+    if v is None:
+        return "—"
+    if isinstance(v, float):
+        return f"{v:.3g}"
+    return str(v)
+
+
+def markdown_comparison(rows: list[dict[str, Any]]) -> str:
+    """The rows of :func:`vs_plan_only` as a Markdown table."""
+    lines = [
+        "| agent | scenario | metric | plan-only | agent | target | met |",
+        "| --- | --- | --- | ---: | ---: | --- | --- |",
+    ]
+    for r in rows:
+        met = {True: "yes", False: "**no**", None: "—"}[r["met"]]
+        lines.append(
+            f"| {r['agent']} | {r['scenario']} | {r['metric']} | {_cell(r['plan_only'])} "
+            f"| {_cell(r['value'])} | {r['target']} | {met} |"
+        )
+    return "\n".join(lines)

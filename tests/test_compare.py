@@ -1,0 +1,45 @@
+"""agents.compare: each checkpoint against plan-only with the benchmark's targets."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from agents.compare import markdown_comparison, vs_plan_only  # noqa: E402
+
+
+def _r(agent, scenario, **kw):
+    base = {"survival_rate": 1.0, "vel_rms_mps": 0.05, "push_impulse_50_Ns": None}
+    return {"agent": agent, "scenario": scenario, **base, **kw}
+
+
+def test_targets_per_suite():
+    report = {
+        "results": [
+            _r("plan-only", "flat"),
+            _r("res", "flat", vel_rms_mps=0.06),  # tracks worse: missed
+            _r("plan-only", "push-sagittal", push_impulse_50_Ns=9.0),
+            _r("res", "push-sagittal", push_impulse_50_Ns=18.0),  # exactly 2x: met
+            _r("plan-only", "push-lateral", push_impulse_50_Ns=7.0),
+            _r("res", "push-lateral", push_impulse_50_Ns=None),  # never reached 50 %
+            _r("plan-only", "mismatch-kp-20%", survival_rate=0.5),
+            _r("res", "mismatch-kp-20%", survival_rate=0.65),  # +15 points: missed
+            _r("plan-only", "mismatch-friction-0.4", survival_rate=0.5),
+            _r("res", "mismatch-friction-0.4", survival_rate=0.7),  # +20 points: met
+            _r("plan-only", "rough"),
+            _r("res", "rough"),
+        ]
+    }
+    rows = {(r["scenario"], r["metric"]): r for r in vs_plan_only(report)}
+    assert rows[("flat", "survival_rate")]["met"] is True
+    assert rows[("flat", "vel_rms_mps")]["met"] is False
+    assert rows[("push-sagittal", "push_impulse_50_Ns")]["met"] is True
+    assert rows[("push-lateral", "push_impulse_50_Ns")]["met"] is None
+    assert rows[("mismatch-kp-20%", "survival_rate")]["met"] is False
+    assert rows[("mismatch-friction-0.4", "survival_rate")]["met"] is True
+    assert rows[("rough", "survival_rate")]["met"] is None
+    assert all(r["agent"] == "res" for r in rows.values())
+    md = markdown_comparison(list(rows.values()))
+    assert md.count("\n") == len(rows) + 1 and "**no**" in md
