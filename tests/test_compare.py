@@ -7,7 +7,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from agents.compare import markdown_comparison, vs_plan_only  # noqa: E402
+from agents.compare import markdown_comparison, vs_plan_only
 
 
 def _r(agent, scenario, **kw):
