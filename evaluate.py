@@ -1,6 +1,6 @@
 """Evaluate residual-policy checkpoints against the plan-only controller on fixed scenarios.
 
-    python evaluate.py [RUN_DIR_OR_CHECKPOINT ...] [--suite flat|speed|push|mismatch|rough|all]
+    python evaluate.py [RUN_DIR_OR_CHECKPOINT ...] [--suite all|flat|speed|push|mismatch|rough,...]
         [--episodes N] [--seed S] [--workers W] [--json out.json] [--csv out.csv] [--plot DIR]
         [--video DIR] [--env-kwargs JSON|k=v ...] [--max-episode-steps N]
 
@@ -241,13 +241,17 @@ def evaluate(
     base_kwargs = {**(gym.spec(EVAL_ENV).kwargs or {}), **_STATE["env_kwargs"]}
     base = make_config(None, **base_kwargs)
     torso = robot.model.body("torso_link").id
-    scenarios = build_suite(
-        suite,
-        base,
-        torso_mass=float(robot.model.body_mass[torso]),
-        friction=float(robot.model.geom_friction[robot.floor_geom_id, 0]),
-        physics_dt=float(robot.model.opt.timestep),
-    )
+    scenarios = [
+        sc
+        for name in suite.split(",")
+        for sc in build_suite(
+            name.strip(),
+            base,
+            torso_mass=float(robot.model.body_mass[torso]),
+            friction=float(robot.model.geom_friction[robot.floor_geom_id, 0]),
+            physics_dt=float(robot.model.opt.timestep),
+        )
+    ]
     _STATE["scenarios"] = scenarios
     agents = [PLAN_ONLY]
     for path in checkpoints:  # each checked against the env it will act in
@@ -334,10 +338,25 @@ def write_videos(report: dict[str, Any], out: str | Path, fps: int = 25) -> list
     return written
 
 
+def _suite_list(text: str) -> str:
+    names = [n.strip() for n in text.split(",")]
+    bad = [n for n in names if n not in (*SUITES, "all")]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown suite(s) {bad}; known: {', '.join([*SUITES, 'all'])} (comma-separated)"
+        )
+    return ",".join(names)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("checkpoints", nargs="*", help="run directories or model zips")
-    p.add_argument("--suite", default="all", choices=[*SUITES, "all"], help="default: all")
+    p.add_argument(
+        "--suite",
+        default="all",
+        type=_suite_list,
+        help=f"one of {', '.join([*SUITES, 'all'])}, or a comma list (push,mismatch); default: all",
+    )
     p.add_argument(
         "--episodes", type=int, default=20, help="per scenario (per push level); default 20"
     )
