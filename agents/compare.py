@@ -16,7 +16,7 @@ from typing import Any
 
 from agents.plan_only import PlanOnlyAgent
 
-__all__ = ["markdown_comparison", "vs_plan_only"]
+__all__ = ["markdown_comparison", "markdown_results", "vs_plan_only"]
 
 PLAN_ONLY_NAME = PlanOnlyAgent.name
 PUSH_RATIO = 2.0
@@ -88,3 +88,45 @@ def markdown_comparison(rows: list[dict[str, Any]]) -> str:
             f"| {_cell(r['value'])} | {r['target']} | {met} |"
         )
     return "\n".join(lines)
+
+
+def markdown_results(report: dict[str, Any]) -> str:
+    """The per-agent, per-scenario results of a report as a Markdown table."""
+    cols = (
+        ("survival_rate", "survival"),
+        ("distance_m", "distance m"),
+        ("vel_rms_mps", "vel err RMS m/s"),
+        ("com_rms_m", "CoM err RMS m"),
+        ("push_impulse_50_Ns", "J50 N·s"),
+        ("cost_of_transport", "CoT"),
+        ("mean_abs_residual", "mean abs action"),
+    )
+    lines = [
+        "| scenario | agent | episodes | " + " | ".join(h for _, h in cols) + " |",
+        "| --- | --- | ---: | " + " | ".join("---:" for _ in cols) + " |",
+    ]
+    order = list(dict.fromkeys(r["scenario"] for r in report["results"]))
+    for scenario in order:
+        for r in (r for r in report["results"] if r["scenario"] == scenario):
+            cells = " | ".join(_cell(r.get(k)) for k, _ in cols)
+            lines.append(f"| {scenario} | {r['agent']} | {r['episodes']} | {cells} |")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> str:
+    """``python -m agents.compare REPORT.json``: both tables of an evaluation report, Markdown."""
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(description="Markdown tables of an evaluate.py JSON report")
+    p.add_argument("report", help="evaluate.py --json output")
+    args = p.parse_args(argv)
+    with open(args.report) as fh:
+        report = json.load(fh)
+    text = markdown_results(report) + "\n\n" + markdown_comparison(vs_plan_only(report))
+    print(text)
+    return text
+
+
+if __name__ == "__main__":
+    main()

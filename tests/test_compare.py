@@ -43,3 +43,16 @@ def test_targets_per_suite():
     assert all(r["agent"] == "res" for r in rows.values())
     md = markdown_comparison(list(rows.values()))
     assert md.count("\n") == len(rows) + 1 and "**no**" in md
+
+
+def test_markdown_results_rows():
+    from agents.compare import markdown_results
+
+    report = {
+        "results": [
+            {**_r("plan-only", "flat"), "episodes": 20},
+            {**_r("res", "flat"), "episodes": 20},
+        ]
+    }
+    md = markdown_results(report).splitlines()
+    assert len(md) == 4 and md[2].startswith("| flat | plan-only | 20 | 1 |")
