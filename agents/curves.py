@@ -108,9 +108,12 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     """The plan-only controller on the evaluation episodes of ``run_dir``'s training run.
 
     Rebuilds ``train.py``'s evaluation env (the run's env id, its env kwargs without ``prior``
-    and ``action`` and the evaluation overrides, seeded ``seed + 10000``) and runs as many
-    episodes as the run's evaluations did, one after the other in that env as SB3's
-    ``evaluate_policy`` does. Returns ``{"survival", "return", "distance_m", "episodes"}`` (the
+    and the evaluation overrides, seeded ``seed + 10000``) and runs as many episodes as the run's
+    evaluations did with the zero action, one after the other in that env as SB3's
+    ``evaluate_policy`` does. The zero action is plan-only for both ``action`` settings, and
+    keeping the run's ``action`` keeps its episodes: the observation size sets how many noise
+    draws the env's random stream gives per step, and so the pushes that follow. Returns
+    ``{"survival", "return", "distance_m", "episodes"}`` (the
     return under the run's reward weights).
     """
     from train import EVAL_OVERRIDES, make_vec_env
@@ -119,7 +122,7 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     cfg = json.loads((run_dir / "config.json").read_text())
     with np.load(run_dir / "eval" / "evaluations.npz") as d:
         episodes = int(np.asarray(d["ep_lengths"]).shape[1])
-    kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k not in ("prior", "action")}
+    kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "prior"}
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
     seed = int(cfg["seed"]) + 10_000
     env = make_vec_env(cfg["env"], 1, seed, {**kwargs, **EVAL_OVERRIDES}, subproc=False)
