@@ -20,14 +20,17 @@ evaluate: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py --suite all --episodes 5 --workers $(NPROC) \
 		--json results/eval.json --csv results/eval.csv --plot results
 
-RESULT_RUNS := checkpoints/residual-ppo checkpoints/ablations/scratch \
-	checkpoints/ablations/no-plan-reward
+ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward
 results: $(STAMP)
-	MUJOCO_GL=egl $(PY) evaluate.py $(RESULT_RUNS) --suite all --episodes 20 --workers $(NPROC) \
-		--json docs/results/eval.json --csv docs/results/eval.csv --plot docs/figures/results
-	$(PY) -m agents.curves $(RESULT_RUNS) --labels residual "scratch (prior=none)" \
-		"residual, no plan reward" --plan-only --out docs/figures/results/learning_curves.png \
-		--json docs/results/curves.json
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo --suite all --episodes 20 \
+		--workers $(NPROC) --json docs/results/eval.json --csv docs/results/eval.csv \
+		--plot docs/figures/results
+	MUJOCO_GL=egl $(PY) evaluate.py $(ABLATIONS) --suite push,mismatch,flat --episodes 20 \
+		--workers $(NPROC) --json docs/results/ablations.json --csv docs/results/ablations.csv \
+		--plot docs/figures/results/ablations
+	$(PY) -m agents.curves checkpoints/residual-ppo $(ABLATIONS) --labels residual \
+		"scratch (prior=none)" "residual, no plan reward" --plan-only \
+		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
 
 train: $(STAMP)
 	$(PY) train.py

@@ -85,12 +85,19 @@ def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
         steps = [int(s) for s in d["timesteps"]]
         returns = [float(np.mean(r)) for r in d["results"]]
         survival = [float(np.mean(np.asarray(n) >= limit)) for n in d["ep_lengths"]]
+    shipped = cfg.get("shipped_from") or {}  # agents.ship: the shipped checkpoint's steps
+    if shipped:  # the curves up to the shipped checkpoint
+        keep = [i for i, t in enumerate(steps) if t <= shipped["num_timesteps"]]
+        steps, returns, survival = ([x[i] for i in keep] for x in (steps, returns, survival))
     distance: list[float] = []
     walk = run_dir / "eval" / "walk.npz"
     if walk.exists():
         with np.load(walk) as d:
-            distance = [float(np.mean(x)) for x in d["distance_m"]]
+            distance = [float(np.mean(x)) for x in d["distance_m"]][: len(steps)]
     train_steps, train_return = _tensorboard_scalar(run_dir / "tb", "rollout/ep_rew_mean")
+    if shipped:
+        n = sum(t <= shipped["num_timesteps"] for t in train_steps)
+        train_steps, train_return = train_steps[:n], train_return[:n]
     return RunCurves(
         name=name or run_dir.name,
         eval_steps=steps,
@@ -99,8 +106,10 @@ def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
         eval_distance=distance,
         train_steps=train_steps,
         train_return=train_return,
-        num_timesteps=int(cfg.get("num_timesteps", steps[-1] if steps else 0)),
-        wall_time_s=cfg.get("wall_time_s"),
+        num_timesteps=int(
+            shipped.get("num_timesteps", cfg.get("num_timesteps", steps[-1] if steps else 0))
+        ),
+        wall_time_s=shipped.get("wall_time_s", cfg.get("wall_time_s")),
     )
 
 

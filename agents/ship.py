@@ -13,6 +13,7 @@ if the model and its VecNormalize exceed ``--max-mb``.
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import shutil
 import tempfile
@@ -63,7 +64,16 @@ def ship(
         for sub in ("eval", "tb"):
             if (run_dir / sub).is_dir():
                 shutil.copytree(run_dir / sub, tmp / sub)
-        cfg["shipped_from"] = {"path": str(model), "num_timesteps": steps}
+        saved = datetime.datetime.fromtimestamp(model.stat().st_mtime)
+        shipped = {
+            "path": str(model),
+            "num_timesteps": steps,
+            "saved": saved.isoformat("T", "seconds"),
+        }
+        if "started" in cfg:  # the wall time up to this checkpoint (a run stopped hard has none)
+            started = datetime.datetime.fromisoformat(cfg["started"])
+            shipped["wall_time_s"] = round((saved - started).total_seconds(), 1)
+        cfg["shipped_from"] = shipped
         atomic_write_json(tmp / "config.json", cfg)
         if out_dir.exists():
             shutil.rmtree(out_dir)
