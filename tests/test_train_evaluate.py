@@ -143,6 +143,7 @@ def test_ship_copies_one_checkpoint(trained_run, tmp_path):
     assert "eval/evaluations.npz" in names and any(n.startswith("tb/") for n in names)
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["shipped_from"]["num_timesteps"] == 2048
+    assert 0 < cfg["shipped_from"]["wall_time_s"] < 600
     assert load_model(find_checkpoint(out), "ppo").num_timesteps == 2048
 
 
