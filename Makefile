@@ -29,8 +29,9 @@ results: $(STAMP)
 		--workers $(NPROC) --json docs/results/ablations.json --csv docs/results/ablations.csv \
 		--plot docs/figures/results/ablations
 	$(PY) -m agents.curves checkpoints/residual-ppo $(ABLATIONS) --labels residual \
-		"scratch (prior=none)" "residual, no plan reward" --plan-only \
+		"scratch (prior=none)" "residual, no plan reward" --plan-only --each \
 		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
+	cp docs/results/eval.json checkpoints/residual-ppo/eval.json
 
 train: $(STAMP)
 	$(PY) train.py

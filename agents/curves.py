@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
@@ -214,6 +215,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("--plan-only", action="store_true", help="the plan-only survival line")
     p.add_argument("--out", default="learning_curves.png", help="PNG path")
     p.add_argument("--json", default=None, help="write the curves here")
+    p.add_argument(
+        "--each", action="store_true", help="also one PNG per run beside --out (<out>_<label>.png)"
+    )
     args = p.parse_args(argv)
     if args.labels is not None and len(args.labels) != len(args.runs):
         raise SystemExit(f"--labels: {len(args.labels)} labels for {len(args.runs)} runs")
@@ -222,6 +226,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     base = plan_only_eval(args.runs[0]) if args.plan_only else None
     path = plot_learning_curves(runs, args.out, base)
     print(f"wrote {path}")
+    if args.each:
+        for run in runs:
+            slug = re.sub(r"[^A-Za-z0-9]+", "-", run.name).strip("-").lower()
+            one = plot_learning_curves([run], path.with_name(f"{path.stem}_{slug}.png"), base)
+            print(f"wrote {one}")
     for run in runs:
         last = run.eval_survival[-1] if run.eval_survival else float("nan")
         wall = "running" if run.wall_time_s is None else f"{run.wall_time_s / 60:.1f} min"
