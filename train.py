@@ -148,6 +148,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> Path:
     args = build_parser().parse_args(argv)
+    if args.eval_episodes < 1:
+        raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.torch_threads < 1:
         raise ValueError(f"--torch-threads must be >= 1, got {args.torch_threads}")
     import torch
@@ -197,6 +199,7 @@ def main(argv: list[str] | None = None) -> Path:
             "git_commit": _git_commit(),
             "command": [sys.executable, *sys.argv] if argv is None else ["train.py", *argv],
             "started": datetime.datetime.now().isoformat(timespec="seconds"),
+            "eval_layout": "env-per-episode",  # see eval_env below; agents.curves reads it
         }
     )
     if resume_from is not None:
@@ -210,7 +213,11 @@ def main(argv: list[str] | None = None) -> Path:
     env_seed = seed if resume_from is None else seed + 1_000_003 * len(config["resumed"])
     venv = make_vec_env(env_id, n_envs, env_seed, env_kwargs, subproc=not args.no_subproc)
     eval_kwargs = {**env_kwargs, **EVAL_OVERRIDES}
-    eval_env = make_vec_env(env_id, 1, seed + 10_000, eval_kwargs, subproc=False)
+    # one env per evaluation episode, each reseeded (seed + 10000 + i) before every evaluation
+    # and running exactly one episode: the same episodes every time, whatever the policy does
+    # (one env running them in a row would draw each episode's pushes after the previous one's
+    # observation noise, so the episodes after the first would depend on how long it lasted)
+    eval_env = make_vec_env(env_id, args.eval_episodes, seed + 10_000, eval_kwargs, subproc=False)
     norm = hp.get("normalize")
     if resume_from is not None:
         npath = vecnormalize_path(resume_from)

@@ -20,14 +20,15 @@ __all__ = [
 
 class FixedSeedEvalCallback(EvalCallback):
     """An :class:`EvalCallback` that reseeds its env before every evaluation, so each
-    evaluation runs the very same episodes (a fixed scenario)."""
+    evaluation runs the very same episodes (a fixed scenario): give it a VecEnv of
+    ``n_eval_episodes`` envs (SB3's ``evaluate_policy`` then runs one episode in each)."""
 
     def __init__(self, eval_seed: int, *args, eval_at_start: bool = True, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.eval_seed = int(eval_seed)
         self.eval_at_start = eval_at_start
         self._walk: dict[str, list] = {"timesteps": [], "distance_m": [], "com_error_m": []}
-        self._episode: list[tuple[float, float]] = []  # (CoM x, |CoM − plan|) per step
+        self._episode: dict[int, list[tuple[float, float]]] = {}  # env → (CoM x, |CoM − plan|)
         self._distance: list[float] = []
         self._com_error: list[float] = []
 
@@ -35,19 +36,19 @@ class FixedSeedEvalCallback(EvalCallback):
         """Also collect, per evaluation episode, the distance walked along the world x axis
         (the evaluation command is straight forward) and the mean CoM error against the plan."""
         super()._log_success_callback(locals_, globals_)
-        info = locals_["info"]
+        info, env = locals_["info"], int(locals_.get("i", 0))
+        steps = self._episode.setdefault(env, [])
         if "com" in info and "com_ref" in info:
             com = np.asarray(info["com"])
-            self._episode.append((float(com[0]), float(np.hypot(*(com[:2] - info["com_ref"])))))
-        if locals_["done"] and self._episode:
-            x = [e[0] for e in self._episode]
-            self._distance.append(x[-1] - x[0])
-            self._com_error.append(float(np.mean([e[1] for e in self._episode])))
-            self._episode = []
+            steps.append((float(com[0]), float(np.hypot(*(com[:2] - info["com_ref"])))))
+        if locals_["done"] and steps:
+            self._distance.append(steps[-1][0] - steps[0][0])
+            self._com_error.append(float(np.mean([e[1] for e in steps])))
+            self._episode[env] = []
 
     def _evaluate(self) -> bool:
         self.eval_env.seed(self.eval_seed)
-        self._distance, self._com_error, self._episode = [], [], []
+        self._distance, self._com_error, self._episode = [], [], {}
         n = len(self.evaluations_timesteps)
         out = super()._on_step()
         if self.log_path is not None and len(self.evaluations_timesteps) > n:

@@ -135,21 +135,27 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "prior"}
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
     seed = int(cfg["seed"]) + 10_000
-    env = make_vec_env(cfg["env"], 1, seed, {**kwargs, **EVAL_OVERRIDES}, subproc=False)
+    # train.py's evaluation layout: one env per episode (runs before it: one env in a row)
+    n_envs = episodes if cfg.get("eval_layout") == "env-per-episode" else 1
+    env = make_vec_env(cfg["env"], n_envs, seed, {**kwargs, **EVAL_OVERRIDES}, subproc=False)
     env.seed(seed)
     env.reset()
-    zero = np.zeros((1, *env.action_space.shape), dtype=np.float32)
+    zero = np.zeros((n_envs, *env.action_space.shape), dtype=np.float32)
     returns, lengths, distances = [], [], []
-    ret, n, x0 = 0.0, 0, None
-    while len(returns) < episodes:
+    ret, n, x0 = [0.0] * n_envs, [0] * n_envs, [None] * n_envs
+    left = [episodes // n_envs + (i < episodes % n_envs) for i in range(n_envs)]
+    while any(left):
         _, reward, done, info = env.step(zero)
-        ret, n = ret + float(reward[0]), n + 1
-        x0 = float(info[0]["com"][0]) if x0 is None else x0
-        if done[0]:
-            returns.append(ret)
-            lengths.append(n)
-            distances.append(float(info[0]["com"][0]) - x0)
-            ret, n, x0 = 0.0, 0, None
+        for i in range(n_envs):
+            if not left[i]:
+                continue
+            ret[i], n[i] = ret[i] + float(reward[i]), n[i] + 1
+            x0[i] = float(info[i]["com"][0]) if x0[i] is None else x0[i]
+            if done[i]:
+                returns.append(ret[i])
+                lengths.append(n[i])
+                distances.append(float(info[i]["com"][0]) - x0[i])
+                ret[i], n[i], x0[i], left[i] = 0.0, 0, None, left[i] - 1
     env.close()
     limit = int(cfg["env_config"]["max_episode_steps"])
     return {

@@ -31,7 +31,7 @@ from lipgym.envs import make_config  # noqa: E402
 
 TRAIN_ARGS = [
     "--env", EVAL_ENV, "--total-timesteps", "2048", "--n-envs", "2", "--checkpoint-freq", "2048",
-    "--eval-freq", "100000", "--eval-episodes", "1", "--no-progress", "--no-subproc",
+    "--eval-freq", "100000", "--eval-episodes", "2", "--no-progress", "--no-subproc",
 ]  # fmt: skip
 
 
@@ -122,7 +122,7 @@ def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
     assert run.eval_survival[0] == 1.0 and run.eval_distance[0] > 3.0  # 20 s at 0.25 m/s
     assert run.train_steps and all(math.isfinite(v) for v in run.train_return)
     plan = plan_only_eval(trained_run)  # the same evaluation episode, zero residual
-    assert plan["episodes"] == 1 and plan["survival"] == run.eval_survival[0]
+    assert plan["episodes"] == 2 and plan["survival"] == run.eval_survival[0]
     assert abs(plan["distance_m"] - run.eval_distance[0]) < 0.05
     png = plot_learning_curves([run], tmp_path / "curves.png", plan)
     assert png.stat().st_size > 10_000
