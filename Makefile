@@ -25,6 +25,9 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo --suite all --episodes 20 \
 		--workers $(NPROC) --json docs/results/eval.json --csv docs/results/eval.csv \
 		--plot docs/figures/results
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-1M --suite all --episodes 20 \
+		--workers $(NPROC) --json docs/results/eval_1M.json --csv docs/results/eval_1M.csv \
+		--plot docs/figures/results/residual-1M
 	MUJOCO_GL=egl $(PY) evaluate.py $(ABLATIONS) --suite push,mismatch,flat --episodes 20 \
 		--workers $(NPROC) --json docs/results/ablations.json --csv docs/results/ablations.csv \
 		--plot docs/figures/results/ablations

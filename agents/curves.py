@@ -41,7 +41,11 @@ class RunCurves:
         train_steps: env steps of each ``rollout/ep_rew_mean`` point ([] without TensorBoard).
         train_return: mean return of the last 100 training episodes at those steps.
         num_timesteps: env steps trained (``config.json``; the last eval step if unfinished).
-        wall_time_s: training wall time (``config.json``; None while it runs).
+        wall_time_s: training wall time (``config.json``; None while it runs or if it was
+            stopped hard).
+        shipped_step: for a directory written by :mod:`agents.ship`, the env steps of the
+            checkpoint it holds (the curves go on past it: the logs are the whole run's).
+        shipped_wall_time_s: the wall time from the run's start to that checkpoint.
     """
 
     name: str
@@ -53,6 +57,8 @@ class RunCurves:
     train_return: list[float]
     num_timesteps: int
     wall_time_s: float | None
+    shipped_step: int | None = None
+    shipped_wall_time_s: float | None = None
 
 
 def _tensorboard_scalar(tb_dir: Path, tag: str) -> tuple[list[int], list[float]]:
@@ -87,18 +93,12 @@ def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
         returns = [float(np.mean(r)) for r in d["results"]]
         survival = [float(np.mean(np.asarray(n) >= limit)) for n in d["ep_lengths"]]
     shipped = cfg.get("shipped_from") or {}  # agents.ship: the shipped checkpoint's steps
-    if shipped:  # the curves up to the shipped checkpoint
-        keep = [i for i, t in enumerate(steps) if t <= shipped["num_timesteps"]]
-        steps, returns, survival = ([x[i] for i in keep] for x in (steps, returns, survival))
     distance: list[float] = []
     walk = run_dir / "eval" / "walk.npz"
     if walk.exists():
         with np.load(walk) as d:
-            distance = [float(np.mean(x)) for x in d["distance_m"]][: len(steps)]
+            distance = [float(np.mean(x)) for x in d["distance_m"]]
     train_steps, train_return = _tensorboard_scalar(run_dir / "tb", "rollout/ep_rew_mean")
-    if shipped:
-        n = sum(t <= shipped["num_timesteps"] for t in train_steps)
-        train_steps, train_return = train_steps[:n], train_return[:n]
     return RunCurves(
         name=name or run_dir.name,
         eval_steps=steps,
@@ -107,10 +107,10 @@ def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
         eval_distance=distance,
         train_steps=train_steps,
         train_return=train_return,
-        num_timesteps=int(
-            shipped.get("num_timesteps", cfg.get("num_timesteps", steps[-1] if steps else 0))
-        ),
-        wall_time_s=shipped.get("wall_time_s", cfg.get("wall_time_s")),
+        num_timesteps=int(cfg.get("num_timesteps", steps[-1] if steps else 0)),
+        wall_time_s=cfg.get("wall_time_s"),
+        shipped_step=shipped.get("num_timesteps"),
+        shipped_wall_time_s=shipped.get("wall_time_s"),
     )
 
 
@@ -170,7 +170,8 @@ def plot_learning_curves(
     runs: list[RunCurves], out: str | Path, plan_only: dict[str, float] | None = None
 ) -> Path:
     """Three panels vs env steps, PNG at ``out``: training episode return, eval survival and
-    eval distance walked (``plan_only``'s survival and distance as dashed lines)."""
+    eval distance walked (``plan_only``'s survival and distance as dashed lines; a shipped
+    checkpoint's step as a dotted vertical line)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -185,6 +186,9 @@ def plot_learning_curves(
         a2.plot(steps, run.eval_survival, "o-", color=line.get_color(), label=run.name)
         if run.eval_distance:
             a3.plot(steps, run.eval_distance, "o-", color=line.get_color(), label=run.name)
+        if run.shipped_step is not None:
+            for ax in (a1, a2, a3):
+                ax.axvline(run.shipped_step / 1e6, color=line.get_color(), ls=":", lw=1)
     if plan_only is not None:
         for ax, key, fmt in ((a2, "survival", "{:.0%}"), (a3, "distance_m", "{:.2f} m")):
             value = plan_only[key]
@@ -239,8 +243,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             print(f"wrote {one}")
     for run in runs:
         last = run.eval_survival[-1] if run.eval_survival else float("nan")
-        wall = "running" if run.wall_time_s is None else f"{run.wall_time_s / 60:.1f} min"
-        print(f"{run.name:>24}: {run.num_timesteps:>9d} steps, {wall}, eval survival {last:.0%}")
+        wall = "—" if run.wall_time_s is None else f"{run.wall_time_s / 60:.1f} min"
+        line = f"{run.name:>24}: {run.num_timesteps:>9d} steps, {wall}, eval survival {last:.0%}"
+        if run.shipped_step is not None:
+            line += f"; shipped: step {run.shipped_step}"
+            if run.shipped_wall_time_s is not None:
+                line += f" at {run.shipped_wall_time_s / 60:.1f} min"
+        print(line)
     report = {"runs": [asdict(r) for r in runs], "plan_only": base}
     if args.json:
         from agents.checkpoints import atomic_write_json
