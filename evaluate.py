@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import os
 import re
 import sys
@@ -54,7 +53,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen video; before mujoco is i
 import gymnasium as gym
 import numpy as np
 
-from agents.checkpoints import CheckpointError, atomic_write_json, find_checkpoint, run_dir_of
+from agents.checkpoints import CheckpointError, atomic_write_json
 from agents.compare import vs_plan_only
 from agents.evaluation import (
     EVAL_ENV,
@@ -73,6 +72,7 @@ from agents.evaluation import (
     make_env,
     print_report,
     run_episode,
+    training_env_config,
     versions,
     write_csv,
     write_plots,
@@ -109,22 +109,23 @@ INTERFACE_FIELDS = (
 )
 
 
+def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
+    """The :data:`INTERFACE_FIELDS` of a training env config ({} for none: plan-only)."""
+    return {k: env_config[k] for k in INTERFACE_FIELDS if k in (env_config or {})}
+
+
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:
-    """The :data:`INTERFACE_FIELDS` of ``agent``'s training config ({} for plan-only)."""
-    if agent is None or not agent.env_config:
-        return {}
-    return {k: agent.env_config[k] for k in INTERFACE_FIELDS if k in agent.env_config}
+    """The control interface ``agent`` acts through ({} for plan-only)."""
+    return interface_of(agent.env_config if agent is not None else None)
 
 
 def _checkpoint_interface(path: str | Path) -> dict[str, Any]:
-    """:data:`INTERFACE_FIELDS` from the ``config.json`` of the run holding checkpoint ``path``
-    ({} where it cannot be read: :func:`load_agent_spec` then names the problem)."""
+    """The control interface of checkpoint ``path`` ({} where its config cannot be read:
+    :func:`load_agent_spec` then names the problem)."""
     try:
-        cfg = json.loads((run_dir_of(find_checkpoint(path)) / "config.json").read_text())
-    except (OSError, ValueError, CheckpointError):
+        return interface_of(training_env_config(path))
+    except CheckpointError:
         return {}
-    trained = cfg.get("env_config") or {}
-    return {k: trained[k] for k in INTERFACE_FIELDS if k in trained}
 
 
 def episode_overrides(

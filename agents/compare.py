@@ -15,6 +15,7 @@ from __future__ import annotations
 from typing import Any
 
 from agents.plan_only import PlanOnlyAgent
+from agents.report import format_value
 
 __all__ = ["markdown_comparison", "markdown_results", "vs_plan_only"]
 
@@ -67,14 +68,6 @@ def vs_plan_only(report: dict[str, Any]) -> list[dict[str, Any]]:
     return rows
 
 
-def _cell(v: Any) -> str:
-    if v is None:
-        return "—"
-    if isinstance(v, float):
-        return f"{v:.3g}"
-    return str(v)
-
-
 def markdown_comparison(rows: list[dict[str, Any]]) -> str:
     """The rows of :func:`vs_plan_only` as a Markdown table."""
     lines = [
@@ -84,8 +77,8 @@ def markdown_comparison(rows: list[dict[str, Any]]) -> str:
     for r in rows:
         met = {True: "yes", False: "**no**", None: "—"}[r["met"]]
         lines.append(
-            f"| {r['agent']} | {r['scenario']} | {r['metric']} | {_cell(r['plan_only'])} "
-            f"| {_cell(r['value'])} | {r['target']} | {met} |"
+            f"| {r['agent']} | {r['scenario']} | {r['metric']} | {format_value(r['plan_only'])} "
+            f"| {format_value(r['value'])} | {r['target']} | {met} |"
         )
     return "\n".join(lines)
 
@@ -108,7 +101,7 @@ def markdown_results(report: dict[str, Any]) -> str:
     order = list(dict.fromkeys(r["scenario"] for r in report["results"]))
     for scenario in order:
         for r in (r for r in report["results"] if r["scenario"] == scenario):
-            cells = " | ".join(_cell(r.get(k)) for k, _ in cols)
+            cells = " | ".join(format_value(r.get(k)) for k, _ in cols)
             lines.append(f"| {scenario} | {r['agent']} | {r['episodes']} | {cells} |")
     return "\n".join(lines)
 

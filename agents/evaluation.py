@@ -80,6 +80,7 @@ __all__ = [
     "make_env",
     "print_report",
     "run_episode",
+    "training_env_config",
     "versions",
     "write_csv",
     "write_plots",
@@ -148,20 +149,36 @@ class AgentSpec:
 PLAN_ONLY = AgentSpec(PlanOnlyAgent.name)
 
 
-def load_agent_spec(path: str | Path, probe_env: gym.Env) -> AgentSpec:
-    """Resolve, load and check a checkpoint (a run directory or a model zip) against
-    ``probe_env`` (the evaluation env); raises :class:`CheckpointError` naming the file."""
-    from stable_baselines3.common.vec_env import DummyVecEnv
-
+def _run_config(path: str | Path) -> tuple[Path, dict[str, Any], dict[str, Any]]:
+    """``(model zip, config.json, training env config)`` of a checkpoint (a run directory or a
+    model zip); a run older than ``env_config`` gets it rebuilt from its env id and kwargs."""
     model_path = find_checkpoint(path)
     cfg_path = run_dir_of(model_path) / "config.json"
     try:
         cfg = json.loads(cfg_path.read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise CheckpointError(f"cannot read {cfg_path}: {exc}") from exc
+    trained = cfg.get("env_config") or {}
+    if not trained:
+        base = gym.spec(cfg["env"]).kwargs or {}
+        trained = config_as_json(make_config(None, **{**base, **cfg.get("env_kwargs", {})}))
+    return model_path, cfg, trained
+
+
+def training_env_config(path: str | Path) -> dict[str, Any]:
+    """The env config (JSON layout) a checkpoint was trained with; :class:`CheckpointError`
+    naming the file if it cannot be found or read."""
+    return _run_config(path)[2]
+
+
+def load_agent_spec(path: str | Path, probe_env: gym.Env) -> AgentSpec:
+    """Resolve, load and check a checkpoint (a run directory or a model zip) against
+    ``probe_env`` (the evaluation env); raises :class:`CheckpointError` naming the file."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    model_path, cfg, trained = _run_config(path)
     algo = cfg.get("algo")
     model = load_model(model_path, algo, device="cpu")
-    trained = cfg.get("env_config") or {}
     for what in ("action_space", "observation_space"):  # the action size sets both
         got = getattr(model, what).shape
         want = getattr(probe_env, what).shape
@@ -180,9 +197,6 @@ def load_agent_spec(path: str | Path, probe_env: gym.Env) -> AgentSpec:
             f"checkpoint {model_path} was trained with VecNormalize but {npath} is missing"
         )
     load_vecnormalize(model_path, DummyVecEnv([lambda: probe_env]))  # checks it loads and fits
-    if not trained:  # an older run: rebuild the config from the env id and its kwargs
-        base = gym.spec(cfg["env"]).kwargs or {}
-        trained = config_as_json(make_config(None, **{**base, **cfg.get("env_kwargs", {})}))
     return AgentSpec(
         name=f"{run_dir_of(model_path).name}/{model_path.stem}",
         path=str(model_path),

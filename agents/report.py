@@ -10,7 +10,8 @@ from typing import Any
 from agents.scenarios import METRICS
 
 
-def _fmt(v: Any, digits: int = 3) -> str:
+def format_value(v: Any, digits: int = 3) -> str:
+    """A table cell: ``—`` for None, floats to ``digits`` significant digits."""
     if v is None:
         return "—"
     if isinstance(v, float):
@@ -47,7 +48,7 @@ def print_report(report: dict[str, Any], console=None) -> None:
     for _, head in cols:
         table.add_column(head, justify="left" if head in ("agent", "scenario") else "right")
     for r in report["results"]:
-        table.add_row(*(escape(_fmt(r.get(k))) for k, _ in cols))
+        table.add_row(*(escape(format_value(r.get(k))) for k, _ in cols))
     console.print(table)
     rows = report.get("vs_plan_only") or []
     if rows:
@@ -56,7 +57,13 @@ def print_report(report: dict[str, Any], console=None) -> None:
             vs.add_column(head)
         for r in rows:
             met = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[r["met"]]
-            cells = (r["agent"], r["scenario"], r["metric"], _fmt(r["plan_only"]), _fmt(r["value"]))
+            cells = (
+                r["agent"],
+                r["scenario"],
+                r["metric"],
+                format_value(r["plan_only"]),
+                format_value(r["value"]),
+            )
             vs.add_row(*(escape(c) for c in cells), escape(r["target"]), met)
         console.print(vs)
     for r in report["results"]:
@@ -112,7 +119,7 @@ def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
                     [p["impulse_Ns"] for p in c],
                     [p["survival"] for p in c],
                     "o-",
-                    label=f"{r['agent']} (50 %: {_fmt(r['push_impulse_50_Ns'])} N·s)",
+                    label=f"{r['agent']} (50 %: {format_value(r['push_impulse_50_Ns'])} N·s)",
                 )
             ax.axhline(0.5, color="grey", lw=0.8, ls="--")
             ax.set(title=name, xlabel="push impulse (N·s)", ylabel="survival", ylim=(-0.05, 1.05))
