@@ -45,6 +45,7 @@ from agents.checkpoints import (
     vecnormalize_path,
 )
 from agents.hyperparams import load_hyperparams
+from agents.vec_env import DEFAULT_SPIN_S, make_vec_env
 from lipgym.envs import make_config
 
 DEFAULT_ENV = "lipgym/G1WalkPush-v0"
@@ -103,23 +104,6 @@ def _versions() -> dict[str, str]:
     }
 
 
-def make_vec_env(env_id: str, n_envs: int, seed: int, env_kwargs: dict[str, Any], subproc: bool):
-    """``n_envs`` Monitor-wrapped envs (SubprocVecEnv when ``subproc``), seeded seed..seed+n−1."""
-    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
-    from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
-
-    cls = SubprocVecEnv if subproc and n_envs > 1 else DummyVecEnv
-    kwargs = {"start_method": "fork"} if cls is SubprocVecEnv else None
-    return sb3_make_vec_env(
-        env_id,
-        n_envs=n_envs,
-        seed=seed,
-        env_kwargs=env_kwargs,
-        vec_env_cls=cls,
-        vec_env_kwargs=kwargs,
-    )
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
@@ -135,6 +119,14 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--eval-freq", type=int, default=25_000, help="env steps")
     p.add_argument("--eval-episodes", type=int, default=3)
     p.add_argument("--no-subproc", action="store_true", help="DummyVecEnv instead of Subproc")
+    p.add_argument(
+        "--worker-spin-ms",
+        type=float,
+        default=1e3 * DEFAULT_SPIN_S,
+        help="subprocess workers poll this long for the next action before they sleep "
+        "(0: sleep at once, as SB3's SubprocVecEnv)",
+    )
+    p.add_argument("--no-pin", action="store_true", help="do not pin workers to CPUs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--device", default="cpu")
     p.add_argument(
@@ -152,6 +144,8 @@ def main(argv: list[str] | None = None) -> Path:
         raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.torch_threads < 1:
         raise ValueError(f"--torch-threads must be >= 1, got {args.torch_threads}")
+    if not 0.0 <= args.worker_spin_ms <= 100.0:
+        raise ValueError(f"--worker-spin-ms must be in [0, 100], got {args.worker_spin_ms}")
     import torch
 
     torch.set_num_threads(args.torch_threads)
@@ -211,7 +205,15 @@ def main(argv: list[str] | None = None) -> Path:
 
     # a resumed session gets fresh episodes: its env seeds start past the steps already taken
     env_seed = seed if resume_from is None else seed + 1_000_003 * len(config["resumed"])
-    venv = make_vec_env(env_id, n_envs, env_seed, env_kwargs, subproc=not args.no_subproc)
+    venv = make_vec_env(
+        env_id,
+        n_envs,
+        env_seed,
+        env_kwargs,
+        subproc=not args.no_subproc,
+        pin=not args.no_pin,
+        spin_s=1e-3 * args.worker_spin_ms,
+    )
     eval_kwargs = {**env_kwargs, **EVAL_OVERRIDES}
     # one env per evaluation episode, each reseeded (seed + 10000 + i) before every evaluation
     # and running exactly one episode: the same episodes every time, whatever the policy does

@@ -126,7 +126,8 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     ``{"survival", "return", "distance_m", "episodes"}`` (the
     return under the run's reward weights).
     """
-    from train import EVAL_OVERRIDES, make_vec_env
+    from agents.vec_env import make_vec_env
+    from train import EVAL_OVERRIDES
 
     run_dir = Path(run_dir)
     cfg = json.loads((run_dir / "config.json").read_text())
