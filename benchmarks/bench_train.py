@@ -1,0 +1,92 @@
+"""Benchmark of PPO training throughput (env steps/s, rollouts and updates included) per vec env.
+
+    python benchmarks/bench_train.py [--steps 8192] [--rounds 2] [--env lipgym/G1WalkPush-v0]
+
+Trains PPO with ``agents/ppo.yml``'s hyperparameters (one torch thread, as ``train.py``) for
+``--steps`` env steps from scratch, once per round for each setup, side by side in one run:
+``DummyVecEnv`` of 4 (one process), SB3's ``SubprocVecEnv`` of 2, and
+``agents.vec_env.PinnedSubprocVecEnv`` (``train.py``'s default) of 2 with blocking and with
+polling workers, and of 4. Prints the median steps/s of each setup and its ratio to the
+``DummyVecEnv``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import time
+
+import numpy as np
+
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # agents/
+
+import lipgym  # noqa: F401  (registers the ids)
+from agents.hyperparams import load_hyperparams
+from agents.vec_env import make_vec_env
+
+SETUPS = (
+    ("DummyVecEnv of 4 (one process)", "dummy", 4, {}),
+    ("SB3 SubprocVecEnv of 2", "sb3", 2, {}),
+    ("PinnedSubprocVecEnv of 2, workers block", "pinned", 2, {"spin_s": 0.0}),
+    ("PinnedSubprocVecEnv of 2 (train.py default)", "pinned", 2, {}),
+    ("PinnedSubprocVecEnv of 4", "pinned", 4, {}),
+)
+
+
+def _venv(env_id: str, kind: str, n: int, kwargs: dict):
+    if kind == "sb3":
+        from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        return sb3_make_vec_env(
+            env_id,
+            n_envs=n,
+            seed=0,
+            vec_env_cls=SubprocVecEnv,
+            vec_env_kwargs={"start_method": "fork"},
+        )
+    return make_vec_env(env_id, n, 0, subproc=kind == "pinned", **kwargs)
+
+
+def train_steps_per_s(env_id: str, kind: str, n: int, kwargs: dict, steps: int) -> float:
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    torch.set_num_threads(1)
+    hp = load_hyperparams("ppo", env_id)
+    venv = VecNormalize(_venv(env_id, kind, n, kwargs), **(hp.get("normalize") or {}))
+    try:
+        model = PPO(hp["policy"], venv, seed=0, device="cpu", verbose=0, **hp["algo_kwargs"])
+        tic = time.perf_counter()
+        model.learn(steps)
+        return model.num_timesteps / (time.perf_counter() - tic)
+    finally:
+        venv.close()
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--env", default="lipgym/G1WalkPush-v0")
+    p.add_argument("--steps", type=int, default=8192, help="env steps per training (≥ 4096)")
+    p.add_argument("--rounds", type=int, default=2)
+    args = p.parse_args(argv)
+    if args.steps < 4096:
+        raise ValueError(f"--steps must be >= 4096 (one rollout of 4 envs), got {args.steps}")
+    runs: dict[str, list[float]] = {name: [] for name, *_ in SETUPS}
+    for r in range(args.rounds):
+        for name, kind, n, kwargs in SETUPS:
+            runs[name].append(train_steps_per_s(args.env, kind, n, kwargs, args.steps))
+            print(f"round {r + 1}: {name}: {runs[name][-1]:.0f} steps/s", flush=True)
+    med = {k: float(np.median(v)) for k, v in runs.items()}
+    base = med[SETUPS[0][0]]
+    print(f"\n{args.env}, PPO (agents/ppo.yml), {args.steps} steps, median of {args.rounds}")
+    print(f"{'setup':<48}{'steps/s':>9}{'vs dummy':>10}")
+    for name, value in med.items():
+        print(f"{name:<48}{value:>9.0f}{value / base:>9.2f}×")
+    return {"env": args.env, "steps": args.steps, "rounds": runs}
+
+
+if __name__ == "__main__":
+    main()
