@@ -93,7 +93,7 @@ def _rot_z(yaw: float) -> NDArray[np.float64]:
 def pelvis_tilt(data: mujoco.MjData, qadr: int, dadr: int) -> tuple[NDArray, NDArray]:
     """Pelvis (roll, pitch) (rad) w.r.t. gravity in the pelvis frame, and their rates (rad/s)."""
     q = data.qpos[qadr + 3 : qadr + 7]
-    w, x, y, z = q
+    w, x, y, z = q.tolist()
     # third row of the rotation matrix: world z expressed in the pelvis frame
     gx = 2 * (x * z - w * y)
     gy = 2 * (y * z + w * x)
@@ -147,7 +147,7 @@ class AnalyticalController:
         self.planner: GaitPlanner | None = None
         self.t0 = 0.0
         self._ctrl = robot.crouch_ctrl.copy()
-        self._was_contact = np.ones(2, dtype=bool)
+        self._was_contact = [True, True]
 
     # ------------------------------------------------------------------ episode
     def reset(self, data: mujoco.MjData, command: Command | None = None) -> None:
@@ -169,7 +169,7 @@ class AnalyticalController:
         self._ik_cache = None
         self._tick = -1
         self.ik.reset(np.array(data.qpos))
-        self._was_contact = np.ones(2, dtype=bool)
+        self._was_contact = [True, True]
         self._com_height = float(com[2])
 
     def set_command(self, command: Command, data: mujoco.MjData) -> None:
@@ -268,8 +268,10 @@ class AnalyticalController:
             com, com_vel = com_state(model, data, robot)
             ref = planner.reference(t)
         # touchdown events: online step adjustment from the measured state
-        touchdown = bool(np.any(ref.contact & ~self._was_contact))
-        self._was_contact = ref.contact.copy()
+        now = ref.contact.tolist()
+        was = self._was_contact
+        touchdown = (now[0] and not was[0]) or (now[1] and not was[1])
+        self._was_contact = now
         if self.config.step_adjust.enabled and self.adjuster.update(
             planner, t, com[:2], com_vel[:2], touchdown=touchdown
         ):

@@ -19,6 +19,9 @@ from lipgym.robots import LoadedRobot, apply_gains
 
 __all__ = ["DomainRandomizer", "Push", "PushSchedule", "RoughTerrain", "subtree_masses"]
 
+_NO_FORCE = np.zeros(2)
+_NO_FORCE.flags.writeable = False
+
 
 @dataclass
 class Push:
@@ -52,7 +55,8 @@ class PushSchedule:
         )
 
     def force_at(self, t: float, dt: float, heading: float, rng: np.random.Generator) -> np.ndarray:
-        """The pelvis force (2,) (N, world) for the physics step starting at ``t`` of length dt."""
+        """The pelvis force (2,) (N, world) for the physics step starting at ``t`` of length dt
+        (read-only: copy it to keep it)."""
         cfg = self.config
         if self.current is None and t >= self.next_time:
             impulse = rng.uniform(*cfg.push_impulse_range)
@@ -65,11 +69,11 @@ class PushSchedule:
             self.next_time = t + cfg.push_duration + rng.uniform(*cfg.push_interval_range)
         push = self.current
         if push is None:
-            return np.zeros(2)
+            return _NO_FORCE
         end = push.t_start + push.duration - 1e-12
         if t >= end:
             self.current = None
-            return np.zeros(2)
+            return _NO_FORCE
         push.delivered += float(np.hypot(*push.force)) * dt
         if t + dt >= end:  # this is its last physics step: not active after it
             self.current = None

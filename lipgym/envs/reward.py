@@ -46,6 +46,10 @@ def _track(err: float, scale: float) -> float:
     return math.exp(-((err / scale) ** 2))
 
 
+def _mean_square(v: NDArray[np.float64]) -> float:
+    return float(np.dot(v, v)) / v.size
+
+
 def reward_terms(
     w: RewardWeights,
     *,
@@ -60,16 +64,17 @@ def reward_terms(
     torque_ratio: NDArray[np.float64],
 ) -> dict[str, float]:
     """Weighted reward terms (see the module docstring); errors are norms in SI units."""
+    da = action - prev_action
     return {
         "com_tracking": w.com_tracking * _track(com_err, w.com_scale),
         "dcm_tracking": w.dcm_tracking * _track(dcm_err, w.dcm_scale),
         "zmp_tracking": 0.0 if zmp_err is None else w.zmp_tracking * _track(zmp_err, w.zmp_scale),
         "foot_placement": w.foot_placement
-        * (float(np.mean([_track(e, w.foot_scale) for e in foot_errs])) if foot_errs else 0.0),
+        * (sum(_track(e, w.foot_scale) for e in foot_errs) / len(foot_errs) if foot_errs else 0.0),
         "velocity_tracking": w.velocity_tracking * _track(vel_err, w.velocity_scale),
         "upright": w.upright * _track(tilt, w.upright_scale),
         "alive": w.alive,
-        "action_magnitude": -w.action_magnitude * float(np.mean(np.square(action))),
-        "action_rate": -w.action_rate * float(np.mean(np.square(action - prev_action))),
-        "torque": -w.torque * float(np.mean(np.square(torque_ratio))),
+        "action_magnitude": -w.action_magnitude * _mean_square(action),
+        "action_rate": -w.action_rate * _mean_square(da),
+        "torque": -w.torque * _mean_square(torque_ratio),
     }

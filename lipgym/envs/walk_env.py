@@ -39,18 +39,19 @@ from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
 
 __all__ = ["G1WalkEnv"]
 
-_UNSTABLE = (
-    mujoco.mjtWarning.mjWARN_BADQACC,
-    mujoco.mjtWarning.mjWARN_BADQPOS,
-    mujoco.mjtWarning.mjWARN_BADQVEL,
+_UNSTABLE = np.array(
+    [
+        int(mujoco.mjtWarning.mjWARN_BADQACC),
+        int(mujoco.mjtWarning.mjWARN_BADQPOS),
+        int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    ]
 )
 
 
-def _rot2(yaw: float, v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Rotate planar vectors (..., 2) by ``-yaw``: world → heading frame."""
+def _rot2(yaw: float, x: float, y: float) -> NDArray[np.float64]:
+    """The planar vector (x, y) rotated by ``-yaw``: world → heading frame, (2,)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    v = np.asarray(v, dtype=float)
-    return np.stack([c * v[..., 0] + s * v[..., 1], -s * v[..., 0] + c * v[..., 1]], axis=-1)
+    return np.array([c * x + s * y, -s * x + c * y])
 
 
 class G1WalkEnv(gym.Env):
@@ -224,7 +225,7 @@ class G1WalkEnv(gym.Env):
             if not math.isfinite(float(data.qpos.sum())):
                 unstable = True
                 break
-        if any(data.warning[w].number for w in _UNSTABLE):
+        if data.warning.number[_UNSTABLE].any():
             unstable = True
         self._steps += 1
         prev_action = self._last_action
@@ -342,10 +343,11 @@ class G1WalkEnv(gym.Env):
         t0, c0, yaw0 = self._com_hist[0]
         yaw = ref.pelvis_yaw
         if t - t0 > 0.5 * stride:
-            v_avg = _rot2(yaw, (com - c0) / (t - t0))
+            span = t - t0
+            v_avg = _rot2(yaw, (com[0] - c0[0]) / span, (com[1] - c0[1]) / span)
             yaw_rate = ((yaw - yaw0 + math.pi) % (2 * math.pi) - math.pi) / (t - t0)
         else:  # not enough history yet: the plan's own velocity is the reference
-            v_avg = _rot2(yaw, ref.com_vel)
+            v_avg = _rot2(yaw, *ref.com_vel.tolist())
             yaw_rate = ref.pelvis_yaw_rate
         v_cmd = np.array([self.command.vx, self.command.vy])
         vel_err = math.hypot(*(v_avg - v_cmd), yaw_rate - self.command.yaw_rate)
