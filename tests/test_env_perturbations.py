@@ -157,6 +157,27 @@ def test_no_pushes_when_off(robot):
     np.testing.assert_array_equal(env.unwrapped.data.xfrc_applied, 0.0)
 
 
+def test_observation_noise_does_not_change_the_pushes(robot):
+    """Observation noise draws from its own stream: the same seed gives the same pushes
+    whatever the observation size (joint vs plan action) or noise level."""
+    kw = dict(
+        push=True,
+        push_impulse_range=(1.0, 3.0),
+        push_interval_range=(0.2, 0.4),
+        vx_range=(0.2, 0.2),
+    )
+    histories = []
+    for extra in ({"obs_noise": 1.0}, {"obs_noise": 1.0, "action": "plan"}, {"obs_noise": 0.0}):
+        env = make(robot, **kw, **extra)
+        env.reset(seed=7)
+        for _ in range(60):
+            env.step(zeros(env))
+        pushes = env.unwrapped.pushes.history
+        histories.append([(p.t_start, p.impulse, *p.force.tolist()) for p in pushes])
+    assert len(histories[0]) >= 3
+    assert histories[0] == histories[1] == histories[2]
+
+
 # --- 11. domain randomization --------------------------------------------------------------------
 
 

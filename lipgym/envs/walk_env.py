@@ -137,6 +137,7 @@ class G1WalkEnv(gym.Env):
         self._com_hist: collections.deque = collections.deque()
         self._step_offset = np.zeros(2)
         self._step_index = -1
+        self._noise_rng = np.random.default_rng(0)
 
     def _terrain_extent(self) -> float:
         """Half size (m) of the rough terrain: the farthest an episode can walk, plus margin."""
@@ -175,6 +176,9 @@ class G1WalkEnv(gym.Env):
         # every mj_step does, so the first observation sees the same world as the later ones
         mujoco.mj_forward(self.model, self.data)
         self.pushes.reset(rng, 0.0)
+        # observation noise has its own stream (seeded from the episode's): the pushes and
+        # randomization of a seed do not depend on how many observation values were drawn
+        self._noise_rng = np.random.default_rng(int(rng.integers(2**63)))
         self._steps = 0
         self._last_action = np.zeros(self.action_size)
         self._prev_ctrl = None
@@ -326,7 +330,7 @@ class G1WalkEnv(gym.Env):
         obs[sl["phase"].start :] = tail
         out = obs.copy()
         if self.config.obs_noise > 0:
-            out += self._noise_std * self.np_random.standard_normal(out.size)
+            out += self._noise_std * self._noise_rng.standard_normal(out.size)
         np.clip(out, -self._obs_bound, self._obs_bound, out=out)
         return out.astype(np.float32)
 
