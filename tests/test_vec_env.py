@@ -10,7 +10,7 @@ import pytest
 
 sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
-from agents.vec_env import PinnedSubprocVecEnv, make_vec_env, worker_cpus  # noqa: E402
+from agents.vec_env import PinnedSubprocVecEnv, make_vec_env, worker_cpus
 
 ENV = "lipgym/G1Walk-v0"
 
