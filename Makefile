@@ -22,7 +22,8 @@ evaluate: $(STAMP)
 
 ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward
 results: $(STAMP)
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo --suite all --episodes 20 \
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo checkpoints/ablations/residual-300k \
+		--suite all --episodes 20 \
 		--workers $(NPROC) --json docs/results/eval.json --csv docs/results/eval.csv \
 		--plot docs/figures/results
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-1M --suite all --episodes 20 \
@@ -31,7 +32,8 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py $(ABLATIONS) --suite push,mismatch,flat --episodes 20 \
 		--workers $(NPROC) --json docs/results/ablations.json --csv docs/results/ablations.csv \
 		--plot docs/figures/results/ablations
-	$(PY) -m agents.curves checkpoints/residual-ppo $(ABLATIONS) --labels residual \
+	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
+		--labels "residual (shipped run)" "residual, 0.1-0.3 m/s commands" \
 		"scratch (prior=none)" "residual, no plan reward" --plan-only --each \
 		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
 	cp docs/results/eval.json checkpoints/residual-ppo/eval.json
