@@ -49,6 +49,7 @@ from agents.vec_env import DEFAULT_SPIN_S, make_vec_env
 from lipgym.envs import make_config
 
 DEFAULT_ENV = "lipgym/G1WalkPush-v0"
+SCHEDULE_DEFAULTS = {"checkpoint_freq": 50_000, "eval_freq": 25_000, "eval_episodes": 3}
 EVAL_OVERRIDES = {"vx_range": (0.25, 0.25), "vy_range": (0.0, 0.0), "yaw_rate_range": (0.0, 0.0)}
 
 
@@ -104,6 +105,24 @@ def _versions() -> dict[str, str]:
     }
 
 
+def _saved_schedule(run_dir: Path) -> dict[str, int]:
+    """The checkpoint/evaluation schedule a run was started with: ``config.json``'s
+    ``schedule``, or (runs from before it was recorded) the options of its saved command."""
+    cfg_path = run_dir / "config.json"
+    if not cfg_path.exists():
+        return {}
+    cfg = json.loads(cfg_path.read_text())
+    if "schedule" in cfg:
+        return dict(cfg["schedule"])
+    cmd = [str(c) for c in cfg.get("command", [])]
+    start = next((i + 1 for i, c in enumerate(cmd) if c.endswith("train.py")), len(cmd))
+    try:
+        old, _ = build_parser().parse_known_args(cmd[start:])
+    except SystemExit:
+        return {}
+    return {k: getattr(old, k) for k in SCHEDULE_DEFAULTS if getattr(old, k) is not None}
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
@@ -115,9 +134,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--resume", default=None, help="continue the run in this directory")
     p.add_argument("--env-kwargs", nargs="*", default=None, help="JSON or key=value items")
     p.add_argument("--conf-file", default=None, help="hyperparameters (default agents/<algo>.yml)")
-    p.add_argument("--checkpoint-freq", type=int, default=50_000, help="env steps")
-    p.add_argument("--eval-freq", type=int, default=25_000, help="env steps")
-    p.add_argument("--eval-episodes", type=int, default=3)
+    p.add_argument(
+        "--checkpoint-freq",
+        type=int,
+        default=None,
+        help="env steps (default 50000; a resumed run keeps its own)",
+    )
+    p.add_argument(
+        "--eval-freq",
+        type=int,
+        default=None,
+        help="env steps (default 25000; a resumed run keeps its own)",
+    )
+    p.add_argument(
+        "--eval-episodes", type=int, default=None, help="default 3; a resumed run keeps its own"
+    )
     p.add_argument("--no-subproc", action="store_true", help="DummyVecEnv instead of Subproc")
     p.add_argument(
         "--worker-spin-ms",
@@ -140,6 +171,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> Path:
     args = build_parser().parse_args(argv)
+    saved_sched = _saved_schedule(Path(args.resume)) if args.resume else {}
+    for name, default in SCHEDULE_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, saved_sched.get(name, default))
     if args.eval_episodes < 1:
         raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.torch_threads < 1:
@@ -194,6 +229,7 @@ def main(argv: list[str] | None = None) -> Path:
             "command": [sys.executable, *sys.argv] if argv is None else ["train.py", *argv],
             "started": datetime.datetime.now().isoformat(timespec="seconds"),
             "eval_layout": "env-per-episode",  # see eval_env below; agents.curves reads it
+            "schedule": {name: getattr(args, name) for name in SCHEDULE_DEFAULTS},
         }
     )
     if resume_from is not None:
@@ -260,6 +296,7 @@ def main(argv: list[str] | None = None) -> Path:
                 log_path=str(run_dir / "eval"),
                 deterministic=True,
                 callback_on_new_best=SaveVecNormalizeCallback(run_dir / "best"),
+                resume=resume_from is not None,
                 verbose=0,
             ),
             WalkMetricsCallback(),

@@ -23,14 +23,45 @@ class FixedSeedEvalCallback(EvalCallback):
     evaluation runs the very same episodes (a fixed scenario): give it a VecEnv of
     ``n_eval_episodes`` envs (SB3's ``evaluate_policy`` then runs one episode in each)."""
 
-    def __init__(self, eval_seed: int, *args, eval_at_start: bool = True, **kwargs) -> None:
+    def __init__(
+        self, eval_seed: int, *args, eval_at_start: bool = True, resume: bool = False, **kwargs
+    ) -> None:
         super().__init__(*args, **kwargs)
         self.eval_seed = int(eval_seed)
         self.eval_at_start = eval_at_start
+        self.resume = resume
         self._walk: dict[str, list] = {"timesteps": [], "distance_m": [], "com_error_m": []}
         self._episode: dict[int, list[tuple[float, float]]] = {}  # env → (CoM x, |CoM − plan|)
         self._distance: list[float] = []
         self._com_error: list[float] = []
+
+    def _init_callback(self) -> None:
+        super()._init_callback()
+        if self.resume and self.log_path is not None:
+            self._load_history()
+
+    def _load_history(self) -> None:
+        """Continue a resumed run's evaluation logs (``evaluations.npz``, ``walk.npz``) instead
+        of overwriting them, and its best mean reward (``best/`` is replaced only by a better
+        one). Evaluations with another number of episodes than this one's are not kept."""
+        path = Path(self.log_path)
+        path = path if path.suffix == ".npz" else path.with_suffix(".npz")
+        if not path.exists():
+            return
+        old = np.load(path)
+        results = old["results"]
+        if results.ndim != 2 or results.shape[1] != self.n_eval_episodes:
+            return
+        self.evaluations_timesteps = [int(t) for t in old["timesteps"]]
+        self.evaluations_results = [list(r) for r in results]
+        self.evaluations_length = [list(r) for r in old["ep_lengths"]]
+        self.best_mean_reward = float(results.mean(axis=1).max())
+        walk = path.with_name("walk.npz")
+        if walk.exists():
+            w = np.load(walk, allow_pickle=True)
+            self._walk = {
+                k: [list(x) for x in w[k]] if k != "timesteps" else list(w[k]) for k in self._walk
+            }
 
     def _log_success_callback(self, locals_: dict, globals_: dict) -> None:
         """Also collect, per evaluation episode, the distance walked along the world x axis

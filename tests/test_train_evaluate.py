@@ -221,6 +221,14 @@ def test_resume_continues_steps_and_optimizer(trained_run, tmp_path, monkeypatch
     step0 = float(next(iter(saved_opt.values()))["step"])
     step1 = float(next(iter(after["policy.optimizer"]["state"].values()))["step"])
     assert step1 == 2 * step0  # Adam's step count went on from the saved one (one more rollout)
+    # the resumed session kept the run's schedule (2 eval episodes, not the default 3) and
+    # continued its evaluation log: the untrained policy's point, then the resumed policy's
+    assert cfg["schedule"] == {"checkpoint_freq": 2048, "eval_freq": 100000, "eval_episodes": 2}
+    ev = np.load(run / "eval" / "evaluations.npz")
+    assert ev["results"].shape == (2, 2)
+    assert ev["timesteps"][0] < 2048 < ev["timesteps"][1]
+    walk = np.load(run / "eval" / "walk.npz", allow_pickle=True)
+    assert list(walk["timesteps"]) == list(ev["timesteps"])
 
 
 def test_untrained_policy_walks_like_plan_only(tmp_path):
