@@ -32,6 +32,9 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py $(ABLATIONS) --suite push,mismatch,flat --episodes 20 \
 		--workers $(NPROC) --json docs/results/ablations.json --csv docs/results/ablations.csv \
 		--plot docs/figures/results/ablations
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/plan-action --suite push,flat --episodes 20 \
+		--workers $(NPROC) --json docs/results/plan_action.json --csv docs/results/plan_action.csv \
+		--plot docs/figures/results/plan-action
 	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
 		--labels "residual (shipped run)" "residual, 0.1-0.3 m/s commands" \
 		"scratch (prior=none)" "residual, no plan reward" --plan-only --each \
