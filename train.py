@@ -105,13 +105,9 @@ def _versions() -> dict[str, str]:
     }
 
 
-def _saved_schedule(run_dir: Path) -> dict[str, int]:
-    """The checkpoint/evaluation schedule a run was started with: ``config.json``'s
+def _saved_schedule(cfg: dict[str, Any]) -> dict[str, int]:
+    """The checkpoint/evaluation schedule a run (its ``config.json``) was started with: its
     ``schedule``, or (runs from before it was recorded) the options of its saved command."""
-    cfg_path = run_dir / "config.json"
-    if not cfg_path.exists():
-        return {}
-    cfg = json.loads(cfg_path.read_text())
     if "schedule" in cfg:
         return dict(cfg["schedule"])
     cmd = [str(c) for c in cfg.get("command", [])]
@@ -171,11 +167,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> Path:
     args = build_parser().parse_args(argv)
-    saved_sched = _saved_schedule(Path(args.resume)) if args.resume else {}
-    for name, default in SCHEDULE_DEFAULTS.items():
-        if getattr(args, name) is None:
-            setattr(args, name, saved_sched.get(name, default))
-    if args.eval_episodes < 1:
+    if args.eval_episodes is not None and args.eval_episodes < 1:
         raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.torch_threads < 1:
         raise ValueError(f"--torch-threads must be >= 1, got {args.torch_threads}")
@@ -208,6 +200,11 @@ def main(argv: list[str] | None = None) -> Path:
         stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
         default = Path("runs") / f"{algo}-{env_id.split('/')[-1]}-{stamp}"
         run_dir = Path(args.run_dir) if args.run_dir else default
+    # the schedule of the run being continued, unless given again
+    saved_sched = _saved_schedule(saved) if resume_from is not None else {}
+    for name, default in SCHEDULE_DEFAULTS.items():
+        if getattr(args, name) is None:
+            setattr(args, name, saved_sched.get(name, default))
     gym.spec(env_id)  # a wrong id fails here, before any process starts
     base = gym.spec(env_id).kwargs or {}
     full_cfg = make_config(None, **{**base, **env_kwargs})  # validates every override

@@ -44,8 +44,7 @@ class FixedSeedEvalCallback(EvalCallback):
         """Continue a resumed run's evaluation logs (``evaluations.npz``, ``walk.npz``) instead
         of overwriting them, and its best mean reward (``best/`` is replaced only by a better
         one). Evaluations with another number of episodes than this one's are not kept."""
-        path = Path(self.log_path)
-        path = path if path.suffix == ".npz" else path.with_suffix(".npz")
+        path = Path(f"{self.log_path}.npz")  # EvalCallback's np.savez(log_path, ...)
         if not path.exists():
             return
         old = np.load(path)
