@@ -147,7 +147,8 @@ def test_capture_point_identity(zmp, dt):
     assert plan.divergent(t) == pytest.approx(
         float(capture_point(plan.position(t), plan.velocity(t), OMEGA)), abs=1e-12
     )
-    assert boundedness_constraint(zmp, OMEGA) == pytest.approx(plan.xu0, abs=1e-15)
+    # the number alone (the replanner's fast path) is the trajectory's own value, bit for bit
+    assert boundedness_constraint(zmp, OMEGA) == plan.xu0
     assert abs(boundedness_residual(plan.com0, plan.vel0, zmp, OMEGA)) <= 1e-12
     assert boundedness_residual(plan.com0, plan.vel0 + 0.1, zmp, OMEGA) == pytest.approx(
         0.1 / OMEGA

@@ -43,7 +43,7 @@ def _plan_only(robot, data, command, config, steps, n_ticks):
     return ctl
 
 
-@pytest.mark.parametrize("action", ["joint", "plan"])
+@pytest.mark.parametrize("action", ["joint", "plan", "hybrid"])
 def test_zero_action_reproduces_the_analytical_controller_exactly(robot, action):
     seed, command = 11, (0.25, 0.02, 0.05)
     steps = 200 if action == "joint" else 100
@@ -176,7 +176,7 @@ def test_commands_are_drawn_from_the_configured_ranges(robot):
 # --- 6. observation layout -----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("action", "size"), [("joint", 12), ("plan", 4)])
+@pytest.mark.parametrize(("action", "size"), [("joint", 12), ("plan", 4), ("hybrid", 16)])
 def test_layout_slices_cover_the_box_exactly(robot, action, size):
     env = make(robot, action=action)
     layout = env.unwrapped.layout
@@ -492,3 +492,28 @@ def test_zero_action_survives_1000_steps(robot):
                 break
         survived += int(truncated and not terminated)
     assert survived * 20 >= 19 * SURVIVAL_SEEDS, f"{survived}/{SURVIVAL_SEEDS}"
+
+
+def test_hybrid_action_is_the_joint_residual_then_the_plan_residual(robot):
+    """The hybrid action's first 12 components act exactly as ``action="joint"``, its last 4
+    exactly as ``action="plan"`` (same simulator state, bit for bit)."""
+    rng = np.random.default_rng(3)
+    joint_a = rng.uniform(-1, 1, (30, 12)).astype(np.float32)
+    plan_a = rng.uniform(-1, 1, (30, 4)).astype(np.float32)
+    for part, other, actions in (("joint", 12, joint_a), ("plan", 4, plan_a)):
+        env, hybrid = make(robot, action=part), make(robot, action="hybrid")
+        for e in (env, hybrid):
+            e.reset(seed=5, options={"command": (0.2, 0.03, 0.0)})
+        for a in actions:
+            pad = np.zeros(16, dtype=np.float32)
+            if part == "joint":
+                pad[:12] = a
+            else:
+                pad[12:] = a
+            env.step(a)
+            hybrid.step(pad)
+        assert other == env.unwrapped.action_size
+        np.testing.assert_array_equal(env.unwrapped.data.qpos, hybrid.unwrapped.data.qpos)
+        np.testing.assert_array_equal(env.unwrapped.data.qvel, hybrid.unwrapped.data.qvel)
+    with pytest.raises(ValueError, match="needs prior='plan'"):
+        make(robot, action="hybrid", prior="none")

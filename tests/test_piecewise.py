@@ -149,6 +149,10 @@ def test_refine_keeps_values(p):
     t = p.t0 + np.linspace(0, 4, 41)
     np.testing.assert_allclose(r(t), p(t), atol=1e-10)
     assert r.n_pieces >= p.n_pieces
+    # the pieces that keep their start keep their coefficients exactly; no new break: itself
+    kept = np.isin(r.breaks, p.breaks)
+    np.testing.assert_array_equal(r.coeffs[kept, : p.coeffs.shape[1]], p.coeffs)
+    assert p.refine(p.breaks[1:]) is p
 
 
 def test_from_levels_with_one_duration_each():

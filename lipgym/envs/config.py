@@ -16,11 +16,17 @@ from typing import Any
 from lipgym.control import ControllerConfig
 
 __all__ = [
+    "ACTIONS",
+    "ACTION_SIZES",
     "PerturbationConfig",
     "RewardWeights",
     "WalkEnvConfig",
     "make_config",
 ]
+
+
+ACTIONS = ("joint", "plan", "hybrid")
+ACTION_SIZES = {"joint": 12, "plan": 4, "hybrid": 16}  # action dimension of each action space
 
 
 def _range(name: str, value: tuple[float, float], lo: float, hi: float) -> None:
@@ -141,11 +147,12 @@ class WalkEnvConfig:
     Attributes:
         prior: ``"plan"`` (residual on the analytical controller) or ``"none"`` (the action is
             the joint target around the nominal pose; the plan still feeds observation/reward).
-        action: ``"joint"`` (12 leg joint offsets) or ``"plan"`` (ZMP and next-footstep offsets).
+        action: ``"joint"`` (12 leg joint offsets), ``"plan"`` (ZMP and next-footstep offsets)
+            or ``"hybrid"`` (both: the 12 joint offsets, then the 4 plan-space offsets).
         residual_scale: joint offset per unit action (rad), all 12 leg joints.
         none_action_scale: joint target range per unit action for ``prior="none"`` (rad).
-        plan_zmp_scale: ZMP offset per unit action for ``action="plan"`` (m).
-        plan_step_scale: next-footstep offset per unit action for ``action="plan"`` (m).
+        plan_zmp_scale: ZMP offset per unit action for ``action="plan"``/``"hybrid"`` (m).
+        plan_step_scale: next-footstep offset per unit action for ``"plan"``/``"hybrid"`` (m).
         vx_range, vy_range, yaw_rate_range: command sampled per episode (m/s, m/s, rad/s).
         control_dt: environment step (s), 50 Hz by default.
         max_episode_steps: truncation length. (``gym.make(id, max_episode_steps=N)`` does not set
@@ -191,10 +198,10 @@ class WalkEnvConfig:
                 raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         if self.prior not in ("plan", "none"):
             raise ValueError(f"prior must be 'plan' or 'none', got {self.prior!r}")
-        if self.action not in ("joint", "plan"):
-            raise ValueError(f"action must be 'joint' or 'plan', got {self.action!r}")
-        if self.prior == "none" and self.action == "plan":
-            raise ValueError("action='plan' needs prior='plan'")
+        if self.action not in ACTIONS:
+            raise ValueError(f"action must be one of {ACTIONS}, got {self.action!r}")
+        if self.prior == "none" and self.action != "joint":
+            raise ValueError(f"action={self.action!r} needs prior='plan'")
         _in("residual_scale", self.residual_scale, 0.0, 1.0)
         _in("none_action_scale", self.none_action_scale, 0.0, 3.0)
         _in("plan_zmp_scale", self.plan_zmp_scale, 0.0, 0.2)

@@ -6,7 +6,9 @@ joint targets, ``ctrl = ctrl_plan + residual_scale · a``: **a zero action is ex
 plan-only controller**. With ``action="plan"`` the action is a plan-space residual: a ZMP offset
 (heading frame, ``plan_zmp_scale`` per unit) the stabilizer aims at, and an offset of the next
 footstep (``plan_step_scale`` per unit) applied through :meth:`GaitPlanner.shift_footstep` and a
-C¹ replan, so the CoM reference stays the bounded solution. With ``prior="none"`` the action is
+C¹ replan, so the CoM reference stays the bounded solution. ``action="hybrid"`` is both: the
+first 12 components are the joint residual, the last 4 the plan-space residual. With
+``prior="none"`` the action is
 the leg joint target around the nominal crouch; the plan still runs for the observation and the
 reward.
 
@@ -30,7 +32,7 @@ from numpy.typing import NDArray
 
 from lipgym.control import AnalyticalController
 from lipgym.control.controller import pelvis_tilt
-from lipgym.envs.config import WalkEnvConfig, make_config
+from lipgym.envs.config import ACTION_SIZES, WalkEnvConfig, make_config
 from lipgym.envs.observation import ObservationLayout
 from lipgym.envs.perturbations import DomainRandomizer, PushSchedule, RoughTerrain
 from lipgym.envs.reward import reward_terms
@@ -93,7 +95,7 @@ class G1WalkEnv(gym.Env):
         self.n_ticks = round(cfg.control_dt / cfg.controller.control_dt)
         self.randomizer = DomainRandomizer(self.model, self.robot, cfg.perturbation)
         self.pushes = PushSchedule(cfg.perturbation)
-        self.action_size = 12 if cfg.action == "joint" else 4
+        self.action_size = ACTION_SIZES[cfg.action]
         self.layout = ObservationLayout.for_action(self.action_size)
         self.action_space = gym.spaces.Box(-1.0, 1.0, (self.action_size,), dtype=np.float32)
         self._obs_bound = self.layout.bounds()
@@ -206,16 +208,20 @@ class G1WalkEnv(gym.Env):
         cfg, model, data, ctl = self.config, self.model, self.data, self.controller
         dt_phys = model.opt.timestep
         zmp_offset = None
+        joint = a
         if cfg.action == "plan":
             zmp_offset, _ = self._apply_plan_action(a)
+        elif cfg.action == "hybrid":
+            joint = a[:12]
+            zmp_offset, _ = self._apply_plan_action(a[12:])
         unstable = False
         for _ in range(self.n_ticks):
             out = ctl.step(data, zmp_offset=zmp_offset)
             ctrl = out.ctrl.copy()
             if cfg.prior == "none":
                 ctrl[self._leg_act] = self._nominal_leg + cfg.none_action_scale * a
-            elif cfg.action == "joint":
-                ctrl[self._leg_act] += cfg.residual_scale * a
+            elif cfg.action != "plan":
+                ctrl[self._leg_act] += cfg.residual_scale * joint
             applied = ctrl
             if cfg.perturbation.latency:
                 applied = ctrl if self._prev_ctrl is None else self._prev_ctrl
@@ -250,7 +256,8 @@ class G1WalkEnv(gym.Env):
         return obs, reward, terminated, truncated, info
 
     def _apply_plan_action(self, a: NDArray[np.float64]) -> tuple[NDArray[np.float64], bool]:
-        """Plan-space residual: ZMP offset (returned) and next-footstep offset (applied)."""
+        """Plan-space residual ``a`` (4,): ZMP offset (returned) and next-footstep offset
+        (applied)."""
         cfg, ctl = self.config, self.controller
         t = ctl.time(self.data)
         planner = ctl.planner

@@ -35,7 +35,7 @@ from numpy.typing import NDArray
 from lipgym.gait.config import Command, GaitConfig
 from lipgym.gait.footsteps import LEFT, Footstep, next_footstep, place, stance_path_pose
 from lipgym.gait.swing import SwingTrajectory
-from lipgym.lip import BoundedCoM, PiecewisePolynomial
+from lipgym.lip import BoundedCoM, PiecewisePolynomial, boundedness_constraint
 
 __all__ = ["GaitPlanner", "GaitReference", "WalkingPlan"]
 
@@ -339,13 +339,13 @@ class GaitPlanner:
             basis = PiecewisePolynomial.constant(1.0, t0=t)
         zmps, coms = [], []
         corr = np.zeros(2)
+        unit = boundedness_constraint(basis, om)  # x_u*(t), eq. (16), per unit correction
         for axis in (0, 1):
             nominal = PiecewisePolynomial.from_levels(
                 levels[:, axis], starts, durations, t0=min(t_begin, t), kind=c.transfer
             ).restrict(t)
             xi = pos[axis] + vel[axis] / om
-            base = BoundedCoM(nominal, om, xs0=0.0).xu0
-            unit = BoundedCoM(basis, om, xs0=0.0).xu0
+            base = boundedness_constraint(nominal, om)  # x_u*(t) of the nominal ZMP
             corr[axis] = (xi - base) / unit
             zmp = nominal + corr[axis] * basis
             zmps.append(zmp)

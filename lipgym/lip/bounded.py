@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from lipgym.lip.pendulum import check_omega
 from lipgym.lip.piecewise import PiecewisePolynomial, horner
 
-__all__ = ["BoundedCoM", "bounded_maps"]
+__all__ = ["BoundedCoM", "bounded_maps", "divergent_start"]
 
 
 @lru_cache(maxsize=64)
@@ -58,6 +58,34 @@ def bounded_maps(n_coeffs: int, omega: float) -> tuple[NDArray[np.float64], NDAr
     mu.setflags(write=False)
     ms.setflags(write=False)
     return mu, ms
+
+
+def _divergent(zmp: PiecewisePolynomial, omega: float):
+    """``P_j`` coefficients, piece lengths h (last: inf), ``e^{−ω h_j}``, ``D_j`` and
+    ``x_u*(t0)`` of the divergent component's closed form (module docstring, eq. 15–16)."""
+    mu, _ = bounded_maps(zmp.coeffs.shape[1], omega)
+    pu = zmp.coeffs @ mu.T  # P_j coefficients (bounded solution of (12) per piece)
+    h = np.append(np.diff(zmp.breaks), np.inf)
+    decay = np.exp(-omega * h[:-1]).tolist()
+    # Jumps of P at the breaks t_1 .. t_{M-1}: start of piece j minus end of piece j-1.
+    jump_u = (pu[1:, 0] - horner(pu[:-1], h[:-1])).tolist()
+    m = h.size
+    d = [0.0] * m
+    for j in range(m - 2, -1, -1):  # backward: D_j = ΔP_{j+1} + e^{−ω h_{j+1}} D_{j+1}
+        d[j] = jump_u[j] + (decay[j + 1] * d[j + 1] if j + 1 < m - 1 else 0.0)
+    xu0 = float(pu[0, 0]) + (d[0] * decay[0] if m > 1 else 0.0)
+    return pu, h, decay, d, xu0
+
+
+def divergent_start(zmp: PiecewisePolynomial, omega: float) -> float:
+    """``x_u*(t0) = ω ∫_0^∞ e^{−ωτ} z(t0 + τ) dτ`` (m), the boundedness constraint (16), alone.
+
+    The same value as ``BoundedCoM(zmp, omega, xs0=0).xu0``, bit for bit, without building the
+    trajectory (the replanner needs only this number for its correction basis).
+    """
+    if not isinstance(zmp, PiecewisePolynomial):
+        raise ValueError(f"zmp must be a PiecewisePolynomial, got {type(zmp).__name__}")
+    return _divergent(zmp, check_omega(omega))[4]
 
 
 class BoundedCoM:
@@ -97,20 +125,13 @@ class BoundedCoM:
         self._zmp = zmp
         self._omega = omega
         c = zmp.coeffs
-        mu, ms = bounded_maps(c.shape[1], omega)
-        pu = c @ mu.T  # P_j coefficients (bounded solution of (12) per piece)
+        _, ms = bounded_maps(c.shape[1], omega)
+        pu, h, decay, d, xu0 = _divergent(zmp, omega)
         ps = c @ ms.T  # Q_j coefficients (particular solution of (13) per piece)
         breaks = zmp.breaks
-        h = np.append(np.diff(breaks), np.inf)
-        decay = np.exp(-omega * h[:-1]).tolist()
-        # Jumps of P and Q at the breaks t_1 .. t_{M-1}: start of piece j minus end of piece j-1.
-        jump_u = (pu[1:, 0] - horner(pu[:-1], h[:-1])).tolist()
+        # Jumps of Q at the breaks t_1 .. t_{M-1}: start of piece j minus end of piece j-1.
         jump_s = (ps[1:, 0] - horner(ps[:-1], h[:-1])).tolist()
         m = breaks.size
-        d = [0.0] * m
-        for j in range(m - 2, -1, -1):  # backward: D_j = ΔP_{j+1} + e^{−ω h_{j+1}} D_{j+1}
-            d[j] = jump_u[j] + (decay[j + 1] * d[j + 1] if j + 1 < m - 1 else 0.0)
-        xu0 = float(pu[0, 0]) + (d[0] * decay[0] if m > 1 else 0.0)
         xs_init = 2.0 * init - xu0 if com0 is not None else init
         s = [0.0] * m
         s[0] = xs_init - float(ps[0, 0])

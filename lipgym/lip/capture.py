@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lipgym.lip.bounded import BoundedCoM
+from lipgym.lip.bounded import BoundedCoM, divergent_start
 from lipgym.lip.pendulum import divergent_component
 from lipgym.lip.piecewise import PiecewisePolynomial
 
@@ -25,8 +25,9 @@ def boundedness_constraint(
     zmp: PiecewisePolynomial, omega: float, t: ArrayLike | None = None
 ) -> NDArray[np.float64] | float:
     """``x_u*(t; zmp)`` (m) of eq. (15); at ``t = zmp.t0`` (default) the value of eq. (16)."""
-    plan = BoundedCoM(zmp, omega, xs0=0.0)
-    return plan.xu0 if t is None else plan.divergent(t)
+    if t is None:  # the number alone, without building the trajectory
+        return divergent_start(zmp, omega)
+    return BoundedCoM(zmp, omega, xs0=0.0).divergent(t)
 
 
 def boundedness_residual(

@@ -13,6 +13,7 @@ the seed paper). Sums and scalings build ZMP references by the linearity of eq. 
 from __future__ import annotations
 
 import bisect
+import functools
 import math
 from collections.abc import Sequence
 from math import comb
@@ -49,10 +50,20 @@ def taylor_shift(coeffs: NDArray[np.float64], shift: NDArray[np.float64]) -> NDA
     n_k = coeffs.shape[1]
     out = np.zeros_like(coeffs)
     powers = shift[:, None] ** np.arange(n_k)[None, :]
-    for m in range(n_k):
-        for k in range(m, n_k):
-            out[:, m] += comb(k, m) * powers[:, k - m] * coeffs[:, k]
+    binom = _binomials(n_k)
+    # term (k, m) = C(k, m) d^(k−m) c_k, added to c'_m for k = m, m+1, … in that order: one
+    # vector operation per k for all m <= k
+    for k in range(n_k):
+        out[:, : k + 1] += binom[k, : k + 1] * powers[:, k::-1] * coeffs[:, k : k + 1]
     return out
+
+
+@functools.lru_cache(maxsize=16)
+def _binomials(n: int) -> NDArray[np.float64]:
+    """``C(k, m)`` for ``0 <= m <= k < n`` (zero above the diagonal), read-only, shape (n, n)."""
+    b = np.array([[comb(k, m) for m in range(n)] for k in range(n)], dtype=float)
+    b.setflags(write=False)
+    return b
 
 
 class PiecewisePolynomial:
@@ -332,9 +343,14 @@ class PiecewisePolynomial:
         new = np.union1d(self._breaks, np.asarray(breaks, dtype=float))
         if new[0] < self.t0:
             raise ValueError(f"breaks must be >= t0 = {self.t0}")
+        if new.size == self._breaks.size:  # no break to add: the same function, as it is
+            return self
         idx = np.searchsorted(self._breaks, new, side="right") - 1
         shift = new - self._breaks[idx]
-        return PiecewisePolynomial(new, taylor_shift(self._coeffs[idx], shift))
+        coeffs = self._coeffs[idx]  # a copy (fancy indexing)
+        moved = shift != 0.0  # only the pieces that start at a new break change
+        coeffs[moved] = taylor_shift(coeffs[moved], shift[moved])
+        return PiecewisePolynomial._trusted(new, coeffs)
 
     def pad_before(self, t0: float, value: float = 0.0) -> PiecewisePolynomial:
         """Prepend a constant ``value`` on ``[t0, self.t0)`` (to add terms that start later)."""
