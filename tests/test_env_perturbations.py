@@ -148,6 +148,28 @@ def test_pushes_are_delivered(robot, monkeypatch):
     np.testing.assert_allclose(dv * u.robot.mass - dg, j_push, atol=0.01 * impulse)
 
 
+def test_push_probability_sets_the_share_of_pushed_episodes():
+    def pushed_share(p: float, n: int = 2000) -> float:
+        sched = PushSchedule(PerturbationConfig(push=True, push_probability=p))
+        rng = np.random.default_rng(1)
+        count = 0
+        for _ in range(n):
+            sched.reset(rng, 0.0)
+            count += math.isfinite(sched.next_time)
+        return count / n
+
+    assert pushed_share(1.0) == 1.0 and pushed_share(0.0) == 0.0
+    assert pushed_share(0.3) == pytest.approx(0.3, abs=0.03)
+    # p = 1 draws nothing extra: the same pushes as before the option existed
+    a, b = np.random.default_rng(2), np.random.default_rng(2)
+    PushSchedule(PerturbationConfig(push=True)).reset(a, 0.0)
+    b.uniform(*PerturbationConfig().push_interval_range)  # the one draw of the first interval
+    assert a.uniform() == b.uniform()
+    for bad in (-0.1, 1.5, float("nan")):
+        with pytest.raises(ValueError, match="push_probability"):
+            PerturbationConfig(push_probability=bad)
+
+
 def test_no_pushes_when_off(robot):
     env = make(robot, push_interval_range=(0.1, 0.1))  # push=False
     env.reset(seed=0)

@@ -95,6 +95,8 @@ class PerturbationConfig:
 
     Attributes:
         push: random pushes at the pelvis.
+        push_probability: chance that an episode has pushes at all (drawn at reset; 1: every
+            episode, the others walk undisturbed, e.g. to train for both).
         push_impulse_range: impulse magnitude (N·s).
         push_angle_range: direction in the heading frame (rad; 0 = forward, π/2 = left).
         push_interval_range: time between pushes (s).
@@ -111,6 +113,7 @@ class PerturbationConfig:
     """
 
     push: bool = False
+    push_probability: float = 1.0
     push_impulse_range: tuple[float, float] = (2.0, 8.0)
     push_angle_range: tuple[float, float] = (-math.pi, math.pi)
     push_interval_range: tuple[float, float] = (3.0, 6.0)
@@ -127,6 +130,7 @@ class PerturbationConfig:
     def __post_init__(self) -> None:
         for name in ("push", "randomize", "latency"):
             _bool(name, getattr(self, name))
+        _in("push_probability", self.push_probability, 0.0, 1.0)
         _range("push_impulse_range", self.push_impulse_range, 0.0, 100.0)
         _range("push_angle_range", self.push_angle_range, -2 * math.pi, 2 * math.pi)
         _range("push_interval_range", self.push_interval_range, 0.1, 1000.0)

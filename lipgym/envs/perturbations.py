@@ -48,11 +48,11 @@ class PushSchedule:
         self.history: list[Push] = []
 
     def reset(self, rng: np.random.Generator, t0: float) -> None:
+        cfg = self.config
         self.current = None
         self.history = []
-        self.next_time = (
-            t0 + rng.uniform(*self.config.push_interval_range) if self.config.push else math.inf
-        )
+        pushed = cfg.push and (cfg.push_probability >= 1.0 or rng.uniform() < cfg.push_probability)
+        self.next_time = t0 + rng.uniform(*cfg.push_interval_range) if pushed else math.inf
 
     def force_at(self, t: float, dt: float, heading: float, rng: np.random.Generator) -> np.ndarray:
         """The pelvis force (2,) (N, world) for the physics step starting at ``t`` of length dt
