@@ -13,8 +13,8 @@ plan-only baseline (``PlanOnlyAgent``, zero residual) always runs on the same sc
 With no checkpoint given, the shipped one under ``checkpoints/`` (:data:`SHIPPED_CHECKPOINTS`) is
 evaluated if there is one, else only plan-only; with no arguments at all, on every suite, 20
 episodes per scenario (and per push level), one worker per CPU. Each checkpoint acts through the
-control interface it was trained with (:data:`INTERFACE_FIELDS` of its training config: ``prior``,
-``action`` and their scales), unless ``--env-kwargs`` sets them.
+control interface it was trained with (``agents.evaluation.INTERFACE_FIELDS`` of its training
+config: ``prior``, ``action`` and their scales), unless ``--env-kwargs`` sets them.
 
 Suites (scenarios: see :mod:`agents.evaluation`): ``flat`` (the default command range of
 G1Walk-v0, 1000 steps = 20 s), ``speed`` (``speed-0.1`` … ``speed-0.6``: forward command in m/s),
@@ -61,6 +61,7 @@ from agents.evaluation import (
     SUITES,
     AgentSpec,
     Scenario,
+    agent_interface,
     aggregate,
     build_suite,
     clear_cache,
@@ -68,6 +69,7 @@ from agents.evaluation import (
     config_diff,
     dotted,
     episode_seed,
+    interface_of,
     load_agent_spec,
     make_env,
     print_report,
@@ -94,29 +96,6 @@ def shipped_checkpoints(root: Path = SHIPPED_CHECKPOINTS) -> list[Path]:
     if (root / "config.json").exists():
         return [root]
     return sorted(p for p in root.iterdir() if p.is_dir() and (p / "config.json").exists())
-
-
-#: the control-interface options a checkpoint is evaluated with, taken from its training config
-#: (a scratch policy trained with ``prior="none"`` must act through that prior), unless
-#: ``--env-kwargs`` sets them
-INTERFACE_FIELDS = (
-    "prior",
-    "action",
-    "residual_scale",
-    "none_action_scale",
-    "plan_zmp_scale",
-    "plan_step_scale",
-)
-
-
-def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
-    """The :data:`INTERFACE_FIELDS` of a training env config ({} for none: plan-only)."""
-    return {k: env_config[k] for k in INTERFACE_FIELDS if k in (env_config or {})}
-
-
-def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:
-    """The control interface ``agent`` acts through ({} for plan-only)."""
-    return interface_of(agent.env_config if agent is not None else None)
 
 
 def _checkpoint_interface(path: str | Path) -> dict[str, Any]:

@@ -63,11 +63,14 @@ from lipgym.walk import path_length
 
 __all__ = [
     "EVAL_ENV",
+    "INTERFACE_FIELDS",
     "METRICS",
     "PLAN_ONLY",
     "SUITES",
     "AgentSpec",
     "Scenario",
+    "agent_interface",
+    "agent_policy",
     "aggregate",
     "build_suite",
     "clear_cache",
@@ -76,6 +79,7 @@ __all__ = [
     "dotted",
     "episode_seed",
     "impulse_at_50",
+    "interface_of",
     "load_agent_spec",
     "make_env",
     "print_report",
@@ -208,6 +212,29 @@ def load_agent_spec(path: str | Path, probe_env: gym.Env) -> AgentSpec:
     )
 
 
+#: the control-interface options a checkpoint is evaluated with, taken from its training config
+#: (a scratch policy trained with ``prior="none"`` must act through that prior), unless
+#: ``--env-kwargs`` sets them
+INTERFACE_FIELDS = (
+    "prior",
+    "action",
+    "residual_scale",
+    "none_action_scale",
+    "plan_zmp_scale",
+    "plan_step_scale",
+)
+
+
+def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
+    """The :data:`INTERFACE_FIELDS` of a training env config ({} for none: plan-only)."""
+    return {k: env_config[k] for k in INTERFACE_FIELDS if k in (env_config or {})}
+
+
+def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:
+    """The control interface ``agent`` acts through ({} for plan-only)."""
+    return interface_of(agent.env_config if agent is not None else None)
+
+
 _LOADED: dict[str, tuple[Any, Any]] = {}  # per process: checkpoint path → (model, VecNormalize)
 
 
@@ -216,8 +243,9 @@ def clear_cache() -> None:
     _LOADED.clear()
 
 
-def _policy(spec: AgentSpec, env: gym.Env):
-    """``(predict, normalize)`` of an agent for ``env``."""
+def agent_policy(spec: AgentSpec, env: gym.Env):
+    """``(predict, normalize)`` of an agent for ``env``: its SB3 ``predict`` (or plan-only's) and
+    its frozen VecNormalize's ``normalize_obs`` (None without one); loaded once per process."""
     if spec.path is None:
         return PlanOnlyAgent(env.action_space).predict, None
     if spec.path not in _LOADED:
@@ -251,7 +279,7 @@ def run_episode(
     list) the env renders in ``rgb_array`` mode every ``frame_every`` steps into it."""
     env = make_env(env_id, overrides, robot, "rgb_array" if frames is not None else None)
     try:
-        predict, normalize = _policy(spec, env)
+        predict, normalize = agent_policy(spec, env)
         u = env.unwrapped
         cfg, dt = u.config, u.config.control_dt
         obs, _ = env.reset(seed=seed)

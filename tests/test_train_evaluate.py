@@ -7,6 +7,7 @@ episodes (``--max-episode-steps``: 40–150 env steps = 0.8–3 s) to stay fast.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import re
@@ -256,3 +257,26 @@ def test_impulse_at_50_interpolates():
     assert impulse_at_50(curve) == pytest.approx(5.0)
     assert impulse_at_50(curve[:2]) is None  # never below 50 %
     assert impulse_at_50([{"impulse_Ns": 2, "survival": 0.0}]) is None  # below from the start
+
+
+def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):
+    from agents import push_trace
+
+    png, js = tmp_path / "trace.png", tmp_path / "trace.json"
+    traces = push_trace.main(
+        [str(trained_run), "--direction", "right", "--impulse", "4", "--out", str(png)]
+        + ["--json", str(js)]
+    )
+    assert png.stat().st_size > 10_000 and json.loads(js.read_text()).keys() == traces.keys()
+    plan = traces["plan-only"]
+    assert plan["termination"] is None  # plan-only survives 4 N·s to the right (docs/results)
+    t0, t1, force = plan["push"]
+    assert t1 - t0 == pytest.approx(0.1) and np.hypot(*force) * (t1 - t0) == pytest.approx(4.0)
+    steps = [(t, foot) for t, foot, _, _ in plan["landings"] if t < t0 + 0.5]
+    assert len(steps) >= 4  # the walk before the push alternates feet, one landing per step
+    assert all(a[1] != b[1] and b[0] - a[0] > 0.5 for a, b in itertools.pairwise(steps))
+    t, err = np.array(plan["t"]), np.array(plan["dcm_error"])
+    before, after = np.abs(err[t < t0, 0]).max(), err[(t > t1) & (t < t1 + 0.3), 0].max()
+    assert after > 0.02 > before  # the push drives the DCM away from the plan along the push
+    with pytest.raises(ValueError, match="direction"):
+        push_trace.trace_push(evaluate.PLAN_ONLY, direction="up")
