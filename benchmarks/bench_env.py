@@ -5,12 +5,14 @@
     python benchmarks/bench_env.py --speed [--speed-steps 2000] [--rounds 3]
 
 ``--speed`` measures, side by side in one run: env steps/s with a zero action in one process;
-the raw physics bound (the same model's ``mj_step`` × substeps per env step, while walking);
-Gymnasium's ``Humanoid-v5``; two independent processes at once (what the vCPUs scale to, no
-IPC); SB3's ``SubprocVecEnv`` of 2 and ``agents.vec_env.PinnedSubprocVecEnv`` of 2 (the one
-``train.py`` uses: pinned workers that poll before they sleep), totals and ratios to one
-process. Every env walks without resets (one long episode), the vec envs included. The rounds
-are interleaved, so a slow spell of the machine hits every row alike; the table shows medians.
+the same with ``action="hybrid"`` and exploring actions (N(0, 0.14): the footstep offset moves,
+and the plan is rebuilt, every step); the raw physics bound (the same model's ``mj_step`` ×
+substeps per env step, while walking); Gymnasium's ``Humanoid-v5``; two independent processes
+at once (what the vCPUs scale to, no IPC); SB3's ``SubprocVecEnv`` of 2 and
+``agents.vec_env.PinnedSubprocVecEnv`` of 2 (the one ``train.py`` uses: pinned workers that
+poll before they sleep), totals and ratios to one process. Every env walks without resets (one
+long episode), the vec envs included. The rounds are interleaved, so a slow spell of the
+machine hits every row alike; the table shows medians.
 
 Each seed resets the environment (``reset(seed=s)``: the command is drawn from the config's
 ranges) and steps it with a zero action (the plan-only controller) — or with uniform random
@@ -106,6 +108,24 @@ def _one_process(steps: int) -> float:
         env.close()
 
 
+def _hybrid_process(steps: int) -> float:
+    """``action="hybrid"`` with PPO-like exploration (N(0, 0.14) per component): the footstep
+    offset changes every step, so every step replans (resets after a fall)."""
+    env = gym.make("lipgym/G1Walk-v0", action="hybrid", plan_step_scale=0.15, **UNBOUNDED)
+    rng = np.random.default_rng(0)
+    actions = np.clip(0.14 * rng.standard_normal((steps, 16)), -1, 1).astype(np.float32)
+    try:
+        _zero_steps_per_s(env, 0)
+        tic = time.perf_counter()
+        for a in actions:
+            _, _, term, trunc, _ = env.step(a)
+            if term or trunc:
+                env.reset(seed=1)
+        return steps / (time.perf_counter() - tic)
+    finally:
+        env.close()
+
+
 def _raw_physics(steps: int) -> tuple[float, int]:
     """The same model's ``mj_step`` alone, from a walking state with its controls held: env
     steps/s if an env step cost only its physics substeps."""
@@ -180,11 +200,12 @@ def speed(steps: int = 2000, rounds: int = 3) -> dict:
     """The side-by-side throughput table (see the module docstring): every measurement once per
     round, rounds interleaved; the table shows each row's median over the rounds and the
     ratios of the medians."""
-    names = ("one", "raw", "humanoid", "independent", "sb3", "pinned")
+    names = ("one", "hybrid", "raw", "humanoid", "independent", "sb3", "pinned")
     runs: dict[str, list[float]] = {k: [] for k in names}
     n_sub = 0
     for r in range(rounds):
         runs["one"].append(_one_process(steps))
+        runs["hybrid"].append(_hybrid_process(steps))
         raw, n_sub = _raw_physics(steps)
         runs["raw"].append(raw)
         runs["humanoid"].append(_humanoid(steps))
@@ -196,6 +217,7 @@ def speed(steps: int = 2000, rounds: int = 3) -> dict:
     one = med["one"]
     rows = [
         ("lipgym/G1Walk-v0, zero action, 1 process", one, "must >= 600, target >= 1200"),
+        ("  action=hybrid, exploring (a replan per step)", med["hybrid"], ""),
         (f"raw physics bound ({n_sub} mj_step per env step)", med["raw"], ""),
         ("  env / raw physics", one / med["raw"], "target >= 0.6"),
         ("gymnasium Humanoid-v5 (random actions)", med["humanoid"], ""),
