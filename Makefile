@@ -35,10 +35,20 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/plan-action --suite push,flat --episodes 20 \
 		--workers $(NPROC) --json docs/results/plan_action.json --csv docs/results/plan_action.csv \
 		--plot docs/figures/results/plan-action
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid checkpoints/residual-ppo \
+		--suite all --episodes 20 --workers $(NPROC) --json docs/results/hybrid.json \
+		--csv docs/results/hybrid.csv --plot docs/figures/results/hybrid
 	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
+		checkpoints/ablations/hybrid \
 		--labels "residual (shipped run)" "residual, 0.1-0.3 m/s commands" \
-		"scratch (prior=none)" "residual, no plan reward" --plan-only --each \
+		"scratch (prior=none)" "residual, no plan reward" "residual, hybrid action" \
+		--plan-only --each \
 		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
+	for d in left:8 right:10 forward:12 backward:12; do \
+		MUJOCO_GL=egl $(PY) -m agents.push_trace checkpoints/residual-ppo \
+			checkpoints/ablations/hybrid --direction $${d%%:*} --impulse $${d##*:} \
+			--out docs/figures/results/push_trace_$${d%%:*}_$${d##*:}.png; \
+	done
 	cp docs/results/eval.json checkpoints/residual-ppo/eval.json
 
 train: $(STAMP)
