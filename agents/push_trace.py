@@ -36,6 +36,7 @@ from agents.evaluation import (
     make_env,
     training_env_config,
 )
+from agents.scenarios import PUSH_DIRECTIONS
 from lipgym.envs import make_config
 
 __all__ = ["AIRBORNE_S", "DIRECTIONS", "plot_traces", "trace_push"]
@@ -44,12 +45,11 @@ __all__ = ["AIRBORNE_S", "DIRECTIONS", "plot_traces", "trace_push"]
 #: unloaded spells are a stance foot's heel or toe chattering, not a step
 AIRBORNE_S = 0.1
 
-#: push direction → (push scenario, angle in the heading frame (rad))
+#: push direction → (push scenario, angle in the heading frame (rad)), from the push suite
 DIRECTIONS = {
-    "forward": ("push-sagittal", 0.0),
-    "backward": ("push-sagittal", math.pi),
-    "left": ("push-lateral", math.pi / 2),
-    "right": ("push-lateral", -math.pi / 2),
+    label: (scenario, angle)
+    for scenario, directions in PUSH_DIRECTIONS.items()
+    for label, angle in directions
 }
 
 
@@ -65,7 +65,7 @@ def _scenario_overrides(direction: str, impulse: float, robot) -> dict[str, Any]
         s
         for s in build_suite(
             "push",
-            make_config(None, **(_registered_kwargs() or {})),
+            make_config(None, **_registered_kwargs()),
             torso_mass=float(model.body_mass[torso]),
             friction=float(model.geom_friction[robot.floor_geom_id, 0]),
             physics_dt=float(model.opt.timestep),

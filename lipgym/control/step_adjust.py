@@ -61,7 +61,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lipgym.gait import GaitConfig, GaitPlanner
-from lipgym.lip import BoundedCoM, basis_step
+from lipgym.lip import basis_step, boundedness_constraint
 
 __all__ = ["StepAdjustConfig", "StepAdjuster"]
 
@@ -142,7 +142,7 @@ class StepAdjuster:
         """``s = x_u*(t; U)`` of the held unit step of the double support after ``t_land``."""
         gait = self.gait
         u = basis_step(t_land, gait.double_support, t0=t, kind=gait.transfer)
-        return float(BoundedCoM(u, gait.omega, xs0=0.0).xu0)
+        return float(boundedness_constraint(u, gait.omega))
 
     def _zmp_point(self, x: float, y: float, yaw: float) -> NDArray[np.float64]:
         off = self.gait.zmp_offset_x

@@ -39,7 +39,7 @@ from numpy.typing import ArrayLike, NDArray
 from lipgym.lip.pendulum import check_omega
 from lipgym.lip.piecewise import PiecewisePolynomial, horner
 
-__all__ = ["BoundedCoM", "bounded_maps", "divergent_start"]
+__all__ = ["BoundedCoM", "bounded_maps"]
 
 
 @lru_cache(maxsize=64)
@@ -62,7 +62,8 @@ def bounded_maps(n_coeffs: int, omega: float) -> tuple[NDArray[np.float64], NDAr
 
 def _divergent(zmp: PiecewisePolynomial, omega: float):
     """``P_j`` coefficients, piece lengths h (last: inf), ``e^{−ω h_j}``, ``D_j`` and
-    ``x_u*(t0)`` of the divergent component's closed form (module docstring, eq. 15–16)."""
+    ``x_u*(t0)`` of the divergent component's closed form (module docstring, eq. 15–16).
+    ``lipgym.lip.capture.boundedness_constraint`` returns the last alone (no trajectory)."""
     mu, _ = bounded_maps(zmp.coeffs.shape[1], omega)
     pu = zmp.coeffs @ mu.T  # P_j coefficients (bounded solution of (12) per piece)
     h = np.append(np.diff(zmp.breaks), np.inf)
@@ -75,17 +76,6 @@ def _divergent(zmp: PiecewisePolynomial, omega: float):
         d[j] = jump_u[j] + (decay[j + 1] * d[j + 1] if j + 1 < m - 1 else 0.0)
     xu0 = float(pu[0, 0]) + (d[0] * decay[0] if m > 1 else 0.0)
     return pu, h, decay, d, xu0
-
-
-def divergent_start(zmp: PiecewisePolynomial, omega: float) -> float:
-    """``x_u*(t0) = ω ∫_0^∞ e^{−ωτ} z(t0 + τ) dτ`` (m), the boundedness constraint (16), alone.
-
-    The same value as ``BoundedCoM(zmp, omega, xs0=0).xu0``, bit for bit, without building the
-    trajectory (the replanner needs only this number for its correction basis).
-    """
-    if not isinstance(zmp, PiecewisePolynomial):
-        raise ValueError(f"zmp must be a PiecewisePolynomial, got {type(zmp).__name__}")
-    return _divergent(zmp, check_omega(omega))[4]
 
 
 class BoundedCoM:

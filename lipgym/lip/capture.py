@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from lipgym.lip.bounded import BoundedCoM, divergent_start
-from lipgym.lip.pendulum import divergent_component
+from lipgym.lip.bounded import BoundedCoM, _divergent
+from lipgym.lip.pendulum import check_omega, divergent_component
 from lipgym.lip.piecewise import PiecewisePolynomial
 
 __all__ = ["boundedness_constraint", "boundedness_residual"]
@@ -25,9 +25,12 @@ def boundedness_constraint(
     zmp: PiecewisePolynomial, omega: float, t: ArrayLike | None = None
 ) -> NDArray[np.float64] | float:
     """``x_u*(t; zmp)`` (m) of eq. (15); at ``t = zmp.t0`` (default) the value of eq. (16)."""
-    if t is None:  # the number alone, without building the trajectory
-        return divergent_start(zmp, omega)
-    return BoundedCoM(zmp, omega, xs0=0.0).divergent(t)
+    if t is not None:
+        return BoundedCoM(zmp, omega, xs0=0.0).divergent(t)
+    # the number alone, without building the trajectory: BoundedCoM's xu0, bit for bit
+    if not isinstance(zmp, PiecewisePolynomial):
+        raise ValueError(f"zmp must be a PiecewisePolynomial, got {type(zmp).__name__}")
+    return _divergent(zmp, check_omega(omega))[4]
 
 
 def boundedness_residual(
