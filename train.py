@@ -18,6 +18,7 @@ import dataclasses
 import datetime
 import json
 import os
+import pickle
 import platform
 import subprocess
 import sys
@@ -119,6 +120,27 @@ def _saved_schedule(cfg: dict[str, Any]) -> dict[str, int]:
     return {k: getattr(old, k) for k in SCHEDULE_DEFAULTS if getattr(old, k) is not None}
 
 
+def _warm_start(model, venv, args) -> dict[str, Any]:
+    """Initialise ``model`` (and ``venv``'s VecNormalize) from ``--init-from``."""
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    from agents.warm_start import warm_start
+
+    if args.algo != "ppo":
+        raise ValueError(f"--init-from supports --algo ppo, got {args.algo!r}")
+    src_path = find_checkpoint(args.init_from)
+    src = load_model(src_path, "ppo", device=args.device)
+    src_norm = None
+    if isinstance(venv, VecNormalize):
+        npath = vecnormalize_path(src_path)
+        if not npath.exists():
+            raise CheckpointError(f"--init-from {src_path}: no VecNormalize beside it ({npath})")
+        # unpickled without a venv: the source's observation space differs from this one's
+        with open(npath, "rb") as f:
+            src_norm = pickle.load(f)
+    return warm_start(model, src, venv if src_norm is not None else None, src_norm)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     p.add_argument("--env", default=DEFAULT_ENV, help=f"env id (default {DEFAULT_ENV})")
@@ -129,6 +151,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-dir", default=None, help="default runs/<algo>-<env>-<time>")
     p.add_argument("--resume", default=None, help="continue the run in this directory")
     p.add_argument("--env-kwargs", nargs="*", default=None, help="JSON or key=value items")
+    p.add_argument(
+        "--init-from",
+        default=None,
+        help="start the policy (and VecNormalize) from this checkpoint or run directory "
+        "(PPO; e.g. a joint residual for action=hybrid, see agents/warm_start.py)",
+    )
     p.add_argument("--conf-file", default=None, help="hyperparameters (default agents/<algo>.yml)")
     p.add_argument(
         "--checkpoint-freq",
@@ -167,6 +195,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> Path:
     args = build_parser().parse_args(argv)
+    if args.total_timesteps is not None and args.total_timesteps < 0:
+        raise ValueError(f"--total-timesteps must be >= 0, got {args.total_timesteps}")
     if args.eval_episodes is not None and args.eval_episodes < 1:
         raise ValueError(f"--eval-episodes must be >= 1, got {args.eval_episodes}")
     if args.torch_threads < 1:
@@ -180,6 +210,8 @@ def main(argv: list[str] | None = None) -> Path:
     from stable_baselines3.common.vec_env import VecNormalize
 
     resume_from = None
+    if args.resume and args.init_from:
+        raise ValueError("--init-from starts a new run; it cannot be combined with --resume")
     if args.resume:
         run_dir = Path(args.resume)
         cfg_path = run_dir / "config.json"
@@ -191,12 +223,12 @@ def main(argv: list[str] | None = None) -> Path:
         env_kwargs = parse_env_kwargs([json.dumps(saved["env_kwargs"])])
         seed, n_envs = saved["seed"], saved["n_envs"]
         hp = saved["hyperparams"]
-        total = args.total_timesteps or saved["total_timesteps"]
+        total = saved["total_timesteps"] if args.total_timesteps is None else args.total_timesteps
     else:
         env_id, algo, seed, n_envs = args.env, args.algo, args.seed, args.n_envs
         env_kwargs = parse_env_kwargs(args.env_kwargs)
         hp = load_hyperparams(algo, env_id, args.conf_file)
-        total = args.total_timesteps or hp["n_timesteps"]
+        total = hp["n_timesteps"] if args.total_timesteps is None else args.total_timesteps
         stamp = datetime.datetime.now().strftime("%Y%m%d-%H%M%S")
         default = Path("runs") / f"{algo}-{env_id.split('/')[-1]}-{stamp}"
         run_dir = Path(args.run_dir) if args.run_dir else default
@@ -227,6 +259,7 @@ def main(argv: list[str] | None = None) -> Path:
             "started": datetime.datetime.now().isoformat(timespec="seconds"),
             "eval_layout": "env-per-episode",  # see eval_env below; agents.curves reads it
             "schedule": {name: getattr(args, name) for name in SCHEDULE_DEFAULTS},
+            "init_from": str(find_checkpoint(args.init_from)) if args.init_from else None,
         }
     )
     if resume_from is not None:
@@ -273,6 +306,8 @@ def main(argv: list[str] | None = None) -> Path:
             tensorboard_log=str(run_dir / "tb"),
             **hp["algo_kwargs"],
         )
+        if args.init_from:
+            print(f"warm start from {config['init_from']}: {_warm_start(model, venv, args)}")
     if norm:
         eval_env = VecNormalize(
             eval_env,

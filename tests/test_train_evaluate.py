@@ -280,3 +280,47 @@ def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):
     assert after > 0.02 > before  # the push drives the DCM away from the plan along the push
     with pytest.raises(ValueError, match="direction"):
         push_trace.trace_push(evaluate.PLAN_ONLY, direction="up")
+
+
+def test_warm_start_hybrid_acts_as_its_joint_source(trained_run, tmp_path):
+    """--init-from: at step 0 the hybrid policy outputs the joint policy's action on the joint
+    entries (on the same state, through each one's VecNormalize) and exactly 0 on the plan ones."""
+    import pickle
+
+    from agents.checkpoints import load_model
+    from agents.warm_start import action_index_map, observation_index_map
+
+    run = tmp_path / "hybrid"
+    i = TRAIN_ARGS.index("--total-timesteps") + 1
+    args = [*TRAIN_ARGS[:i], "0", *TRAIN_ARGS[i + 1 :]]  # no training step: the warm start only
+    train.main([*args, "--run-dir", str(run), "--init-from", str(trained_run),
+                "--env-kwargs", "action=hybrid"])  # fmt: skip
+    assert json.loads((run / "config.json").read_text())["init_from"].endswith("final_model.zip")
+    src = load_model(trained_run / "final_model.zip", "ppo", device="cpu")
+    dst = load_model(run / "final_model.zip", "ppo", device="cpu")
+    with open(trained_run / "final_model_vecnormalize.pkl", "rb") as f:
+        src_norm = pickle.load(f)
+    with open(run / "final_model_vecnormalize.pkl", "rb") as f:
+        dst_norm = pickle.load(f)
+    omap = observation_index_map("joint", "hybrid")
+    # the copied statistics, plus the first reset's observations (VecNormalize trains on them)
+    assert dst_norm.obs_rms.count == src_norm.obs_rms.count + 2
+    np.testing.assert_allclose(dst_norm.obs_rms.var[omap], src_norm.obs_rms.var, rtol=0.01)
+    new = np.setdiff1d(np.arange(dst.observation_space.shape[0]), omap)
+    assert len(new) == 4 and np.allclose(dst_norm.obs_rms.var[new], 1.0, rtol=0.01)
+    assert np.array_equal(action_index_map("joint", "hybrid"), np.arange(12))
+    env = gym.make(EVAL_ENV, action="hybrid")
+    obs, _ = env.reset(seed=3)
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        obs, *_ = env.step(0.05 * rng.standard_normal(16))
+        normed = np.zeros_like(obs)  # the new entries get no weight: any value will do
+        normed[omap] = src_norm.normalize_obs(obs[omap])
+        a_src, _ = src.predict(normed[omap], deterministic=True)
+        a_dst, _ = dst.predict(normed, deterministic=True)
+        np.testing.assert_allclose(a_dst[:12], a_src, atol=1e-5)
+        assert np.all(a_dst[12:] == 0.0)
+        assert np.abs(a_src).max() > 1e-3  # the source acts: the check is not 0 == 0
+    env.close()
+    with pytest.raises(ValueError, match="cannot warm-start"):
+        action_index_map("hybrid", "joint")
