@@ -167,6 +167,17 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     }
 
 
+def _eval_signature(run_dir: str | Path) -> str:
+    """What sets a run's evaluation episodes for :func:`plan_only_eval` (as a JSON key)."""
+    run_dir = Path(run_dir)
+    cfg = json.loads((run_dir / "config.json").read_text())
+    with np.load(run_dir / "eval" / "evaluations.npz") as d:
+        episodes = int(np.asarray(d["ep_lengths"]).shape[1])
+    kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "prior"}
+    keys = (cfg["env"], kwargs, cfg["seed"], episodes, cfg.get("eval_layout"))
+    return json.dumps(keys, sort_keys=True)
+
+
 def plot_learning_curves(
     runs: list[RunCurves], out: str | Path, plan_only: dict[str, float] | None = None
 ) -> Path:
@@ -234,14 +245,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         raise SystemExit(f"--labels: {len(args.labels)} labels for {len(args.runs)} runs")
     labels = args.labels or [None] * len(args.runs)
     runs = [load_run(r, n) for r, n in zip(args.runs, labels, strict=True)]
-    base = plan_only_eval(args.runs[0]) if args.plan_only else None
+    # plan-only on each run's own evaluation episodes, once per distinct evaluation setting
+    bases: dict[str, dict[str, float]] = {}
+    own: list[dict[str, float] | None] = []
+    for r in args.runs:
+        if not args.plan_only:
+            own.append(None)
+            continue
+        key = _eval_signature(r)
+        if key not in bases:
+            bases[key] = plan_only_eval(r)
+        own.append(bases[key])
+    base = own[0]  # the combined figure: the first run's evaluation episodes
     path = plot_learning_curves(runs, args.out, base)
     print(f"wrote {path}")
     if args.each:
-        for run in runs:
+        for run, run_base in zip(runs, own, strict=True):
             slug = re.sub(r"[^A-Za-z0-9]+", "-", run.name).strip("-").lower()
-            one = plot_learning_curves([run], path.with_name(f"{path.stem}_{slug}.png"), base)
-            print(f"wrote {one}")
+            out = path.with_name(f"{path.stem}_{slug}.png")
+            print(f"wrote {plot_learning_curves([run], out, run_base)}")
     for run in runs:
         last = run.eval_survival[-1] if run.eval_survival else float("nan")
         wall = "—" if run.wall_time_s is None else f"{run.wall_time_s / 60:.1f} min"
@@ -251,7 +273,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             if run.shipped_wall_time_s is not None:
                 line += f" at {run.shipped_wall_time_s / 60:.1f} min"
         print(line)
-    report = {"runs": [asdict(r) for r in runs], "plan_only": base}
+    report = {"runs": [asdict(r) for r in runs], "plan_only": base, "plan_only_each": own}
     if args.json:
         from agents.checkpoints import atomic_write_json
 

@@ -129,6 +129,29 @@ def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
     assert png.stat().st_size > 10_000
 
 
+def test_curves_each_run_gets_its_own_plan_only_line(trained_run, tmp_path, monkeypatch):
+    """--each: plan-only runs once per distinct evaluation setting, each PNG gets its run's."""
+    from agents import curves
+
+    other = _copy(trained_run, tmp_path / "other")
+    cfg = json.loads((other / "config.json").read_text())
+    cfg["env_kwargs"] = {**cfg["env_kwargs"], "vx_range": [0.2, 0.2]}
+    atomic_write_json(other / "config.json", cfg)
+    same = _copy(trained_run, tmp_path / "same")
+    calls: list[str] = []
+
+    def fake(run_dir):
+        calls.append(Path(run_dir).name)
+        return {"survival": 1.0, "return": 0.0, "distance_m": float(len(calls)), "episodes": 2}
+
+    monkeypatch.setattr(curves, "plan_only_eval", fake)
+    out = curves.main([str(trained_run), str(other), str(same), "--plan-only", "--each",
+                       "--out", str(tmp_path / "c.png")])  # fmt: skip
+    assert calls == ["run", "other"]  # `same` shares the first run's evaluation episodes
+    assert [b["distance_m"] for b in out["plan_only_each"]] == [1.0, 2.0, 1.0]
+    assert len(list(tmp_path.glob("c_*.png"))) == 3
+
+
 def test_ship_copies_one_checkpoint(trained_run, tmp_path):
     from agents.checkpoints import find_checkpoint, load_model
     from agents.ship import ship
