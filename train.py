@@ -20,6 +20,7 @@ import json
 import os
 import pickle
 import platform
+import signal
 import subprocess
 import sys
 import time
@@ -118,6 +119,10 @@ def _saved_schedule(cfg: dict[str, Any]) -> dict[str, int]:
     except SystemExit:
         return {}
     return {k: getattr(old, k) for k in SCHEDULE_DEFAULTS if getattr(old, k) is not None}
+
+
+def _raise_interrupt(signum: int, frame: Any) -> None:
+    raise KeyboardInterrupt
 
 
 def _warm_start(model, venv, args) -> dict[str, Any]:
@@ -337,6 +342,9 @@ def main(argv: list[str] | None = None) -> Path:
     remaining = max(0, total - model.num_timesteps)
     t0 = time.perf_counter()
     interrupted = False
+    # SIGTERM (kill, a job scheduler) stops like Ctrl-C: a final checkpoint and the wall time.
+    # Installed after the workers forked, so they keep the default action.
+    previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
         model.learn(
             total_timesteps=remaining,
@@ -349,6 +357,7 @@ def main(argv: list[str] | None = None) -> Path:
         interrupted = True
         print("interrupted: saving a final checkpoint")
     finally:
+        signal.signal(signal.SIGTERM, previous)
         path, _ = save_checkpoint(model, run_dir / "final_model.zip")
         config["finished"] = datetime.datetime.now().isoformat(timespec="seconds")
         config["num_timesteps"] = int(model.num_timesteps)

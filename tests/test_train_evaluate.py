@@ -347,3 +347,24 @@ def test_warm_start_hybrid_acts_as_its_joint_source(trained_run, tmp_path):
     env.close()
     with pytest.raises(ValueError, match="cannot warm-start"):
         action_index_map("hybrid", "joint")
+
+
+def test_sigterm_saves_a_final_checkpoint(tmp_path):
+    """A SIGTERM during training ends it as Ctrl-C does: final model, steps and wall time."""
+    import os
+    import signal
+    import threading
+
+    run = tmp_path / "run"
+    i = TRAIN_ARGS.index("--total-timesteps") + 1
+    args = [*TRAIN_ARGS[:i], "1000000", *TRAIN_ARGS[i + 1 :]]
+    timer = threading.Timer(6.0, os.kill, (os.getpid(), signal.SIGTERM))
+    timer.start()
+    try:
+        train.main([*args, "--run-dir", str(run)])
+    finally:
+        timer.cancel()
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["interrupted"] is True and 0 < cfg["num_timesteps"] < 1_000_000
+    assert cfg["wall_time_s"] > 0 and (run / "final_model.zip").exists()
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # restored
