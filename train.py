@@ -125,15 +125,14 @@ def _raise_interrupt(signum: int, frame: Any) -> None:
     raise KeyboardInterrupt
 
 
-def _warm_start(model, venv, args) -> dict[str, Any]:
-    """Initialise ``model`` (and ``venv``'s VecNormalize) from ``--init-from``."""
+def _warm_start(model, venv, args, src_path: Path) -> dict[str, Any]:
+    """Initialise ``model`` (and ``venv``'s VecNormalize) from ``src_path`` (``--init-from``)."""
     from stable_baselines3.common.vec_env import VecNormalize
 
     from agents.warm_start import warm_start
 
     if args.algo != "ppo":
         raise ValueError(f"--init-from supports --algo ppo, got {args.algo!r}")
-    src_path = find_checkpoint(args.init_from)
     src = load_model(src_path, "ppo", device=args.device)
     src_norm = None
     if isinstance(venv, VecNormalize):
@@ -312,7 +311,8 @@ def main(argv: list[str] | None = None) -> Path:
             **hp["algo_kwargs"],
         )
         if args.init_from:
-            print(f"warm start from {config['init_from']}: {_warm_start(model, venv, args)}")
+            src_path = Path(config["init_from"])
+            print(f"warm start from {src_path}: {_warm_start(model, venv, args, src_path)}")
     if norm:
         eval_env = VecNormalize(
             eval_env,

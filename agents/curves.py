@@ -114,6 +114,22 @@ def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
     )
 
 
+def _eval_setting(run_dir: str | Path) -> tuple[dict[str, Any], dict[str, Any], int]:
+    """A run's config, its env kwargs without ``prior`` and its evaluation episode count."""
+    run_dir = Path(run_dir)
+    cfg = json.loads((run_dir / "config.json").read_text())
+    with np.load(run_dir / "eval" / "evaluations.npz") as d:
+        episodes = int(np.asarray(d["ep_lengths"]).shape[1])
+    return cfg, {k: v for k, v in cfg["env_kwargs"].items() if k != "prior"}, episodes
+
+
+def _eval_signature(run_dir: str | Path) -> str:
+    """What sets a run's evaluation episodes for :func:`plan_only_eval` (as a JSON key)."""
+    cfg, kwargs, episodes = _eval_setting(run_dir)
+    keys = (cfg["env"], kwargs, cfg["seed"], episodes, cfg.get("eval_layout"))
+    return json.dumps(keys, sort_keys=True)
+
+
 def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     """The plan-only controller on the evaluation episodes of ``run_dir``'s training run.
 
@@ -129,11 +145,7 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     from agents.vec_env import make_vec_env
     from train import EVAL_OVERRIDES
 
-    run_dir = Path(run_dir)
-    cfg = json.loads((run_dir / "config.json").read_text())
-    with np.load(run_dir / "eval" / "evaluations.npz") as d:
-        episodes = int(np.asarray(d["ep_lengths"]).shape[1])
-    kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "prior"}
+    cfg, kwargs, episodes = _eval_setting(run_dir)
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
     seed = int(cfg["seed"]) + 10_000
     # train.py's evaluation layout: one env per episode (runs before it: one env in a row)
@@ -165,17 +177,6 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
         "distance_m": float(np.mean(distances)),
         "episodes": episodes,
     }
-
-
-def _eval_signature(run_dir: str | Path) -> str:
-    """What sets a run's evaluation episodes for :func:`plan_only_eval` (as a JSON key)."""
-    run_dir = Path(run_dir)
-    cfg = json.loads((run_dir / "config.json").read_text())
-    with np.load(run_dir / "eval" / "evaluations.npz") as d:
-        episodes = int(np.asarray(d["ep_lengths"]).shape[1])
-    kwargs = {k: v for k, v in cfg["env_kwargs"].items() if k != "prior"}
-    keys = (cfg["env"], kwargs, cfg["seed"], episodes, cfg.get("eval_layout"))
-    return json.dumps(keys, sort_keys=True)
 
 
 def plot_learning_curves(

@@ -79,6 +79,8 @@ def warm_start(dst_model: Any, src_model: Any, dst_norm: Any = None, src_norm: A
     ``dst_norm``/``src_norm``: the two VecNormalize wrappers (both or neither). Returns a summary
     (``src_action``, ``dst_action``, the copied observation and action entries).
     """
+    if (dst_norm is None) != (src_norm is None):  # before anything is changed
+        raise ValueError("give both VecNormalize wrappers or neither")
     src_action = _action_of(src_model.action_space.shape[0], "the source policy")
     dst_action = _action_of(dst_model.action_space.shape[0], "the new policy")
     amap = torch.as_tensor(action_index_map(src_action, dst_action))
@@ -116,8 +118,6 @@ def warm_start(dst_model: Any, src_model: Any, dst_norm: Any = None, src_norm: A
                 raise ValueError(f"parameter {k}: shape {tuple(src.shape)} vs {tuple(dst.shape)}")
             new_sd[k] = src.clone()
     dp.load_state_dict(new_sd)
-    if (dst_norm is None) != (src_norm is None):
-        raise ValueError("give both VecNormalize wrappers or neither")
     if dst_norm is not None:
         om = omap.numpy()
         mean = np.zeros(n_obs_dst)

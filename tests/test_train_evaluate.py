@@ -36,6 +36,12 @@ TRAIN_ARGS = [
 ]  # fmt: skip
 
 
+def _train_args(total: int) -> list[str]:
+    """TRAIN_ARGS with another ``--total-timesteps``."""
+    i = TRAIN_ARGS.index("--total-timesteps") + 1
+    return [*TRAIN_ARGS[:i], str(total), *TRAIN_ARGS[i + 1 :]]
+
+
 @pytest.fixture(scope="module")
 def trained_run(tmp_path_factory) -> Path:
     run = tmp_path_factory.mktemp("train") / "run"
@@ -314,9 +320,8 @@ def test_warm_start_hybrid_acts_as_its_joint_source(trained_run, tmp_path):
     from agents.warm_start import action_index_map, observation_index_map
 
     run = tmp_path / "hybrid"
-    i = TRAIN_ARGS.index("--total-timesteps") + 1
-    args = [*TRAIN_ARGS[:i], "0", *TRAIN_ARGS[i + 1 :]]  # no training step: the warm start only
-    train.main([*args, "--run-dir", str(run), "--init-from", str(trained_run),
+    # no training step: the warm start only
+    train.main([*_train_args(0), "--run-dir", str(run), "--init-from", str(trained_run),
                 "--env-kwargs", "action=hybrid"])  # fmt: skip
     assert json.loads((run / "config.json").read_text())["init_from"].endswith("final_model.zip")
     src = load_model(trained_run / "final_model.zip", "ppo", device="cpu")
@@ -356,8 +361,7 @@ def test_sigterm_saves_a_final_checkpoint(tmp_path):
     import threading
 
     run = tmp_path / "run"
-    i = TRAIN_ARGS.index("--total-timesteps") + 1
-    args = [*TRAIN_ARGS[:i], "1000000", *TRAIN_ARGS[i + 1 :]]
+    args = _train_args(1_000_000)
     timer = threading.Timer(6.0, os.kill, (os.getpid(), signal.SIGTERM))
     timer.start()
     try:
