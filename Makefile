@@ -41,11 +41,16 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-warm checkpoints/residual-ppo \
 		--suite all --episodes 20 --workers $(NPROC) --json docs/results/hybrid_warm.json \
 		--csv docs/results/hybrid_warm.csv --plot docs/figures/results/hybrid-warm
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-vel \
+		--suite all --episodes 20 --workers $(NPROC) --json docs/results/hybrid_vel.json \
+		--csv docs/results/hybrid_vel.csv --plot docs/figures/results/hybrid-vel
 	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
 		checkpoints/ablations/hybrid checkpoints/ablations/hybrid-warm \
+		checkpoints/ablations/hybrid-vel \
 		--labels "residual (shipped run)" "residual, 0.1-0.3 m/s commands" \
 		"scratch (prior=none)" "residual, no plan reward" "residual, hybrid action" \
 		"hybrid, warm-started from the joint residual" \
+		"hybrid, velocity-weighted, warm from the 300k joint" \
 		--plan-only --each \
 		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
 	for d in left:8 right:10 forward:12 backward:12; do \
