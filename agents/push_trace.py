@@ -97,8 +97,10 @@ def trace_push(
 
     Returns a dict of lists: ``t`` (s, plan time), ``com`` and ``dcm`` (m, world, (n, 2)),
     ``dcm_error`` (m, heading frame: along the push direction and across it, (n, 2)),
-    ``landings`` (``[t, foot, x, y]`` where a foot touched down), ``push`` (start, end (s),
-    force (N, world)), ``termination`` (None: survived) and ``steps``.
+    ``landings`` (``[t, foot, x, y]`` where a foot touched down), ``action`` (the clipped action
+    applied at each step, in the agent's own interface: 12 joint, 4 plan or 16 hybrid entries,
+    zeros for plan-only), ``push`` (start, end (s), force (N, world)), ``termination`` (None:
+    survived) and ``steps``.
     """
     from lipgym.robots import G1, load_model
 
@@ -111,7 +113,8 @@ def trace_push(
         push_angle = DIRECTIONS[direction][1]
         obs, _ = env.reset(seed=episode_seed(seed, episode))
         om = u.controller.planner.config.omega  # the planner exists from the first reset
-        out: dict[str, Any] = {"t": [], "com": [], "dcm": [], "dcm_error": [], "landings": []}
+        keys = ("t", "com", "dcm", "dcm_error", "landings", "action")
+        out: dict[str, Any] = {k: [] for k in keys}
         airborne = [0.0, 0.0]  # s each foot has been unloaded
         dt = u.config.control_dt
         termination = None
@@ -134,6 +137,7 @@ def trace_push(
             out["com"].append(com3[:2].tolist())
             out["dcm"].append(dcm.tolist())
             out["dcm_error"].append([along, across])
+            out["action"].append(action.tolist())
             for foot in (0, 1):  # a touchdown: loaded after ≥ AIRBORNE_S in the air
                 if not contacts.loaded[foot]:
                     airborne[foot] += dt

@@ -307,6 +307,11 @@ def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):
     t, err = np.array(plan["t"]), np.array(plan["dcm_error"])
     before, after = np.abs(err[t < t0, 0]).max(), err[(t > t1) & (t < t1 + 0.3), 0].max()
     assert after > 0.02 > before  # the push drives the DCM away from the plan along the push
+    trained = next(v for k, v in traces.items() if k != "plan-only")
+    for trace in (plan, trained):  # one applied action per traced step, clipped to [-1, 1]
+        acts = np.array(trace["action"])
+        assert acts.shape[0] == trace["steps"] and np.abs(acts).max() <= 1.0
+    assert not np.array(plan["action"]).any() and np.array(trained["action"]).any()
     with pytest.raises(ValueError, match="direction"):
         push_trace.trace_push(evaluate.PLAN_ONLY, direction="up")
 
