@@ -113,11 +113,27 @@ def test_make_overrides_set_config_fields(robot):
         ("prior", "magic", "prior"),
         ("action", "torque", "action"),
         ("reward", {"alive": 1.0}, "reward"),
+        ("controller.nope", 1, "controller.nope"),
+        ("controller.step_adjust.nope", True, "controller.step_adjust.nope"),
+        ("controller.control_dt.x", 1, "controller.control_dt.x"),
     ],
 )
 def test_bad_override_raises_value_error_naming_it(robot, key, value, named):
     with pytest.raises(ValueError, match=re.escape(named)):
         make(robot, **{key: value})
+
+
+def test_controller_fields_are_set_by_their_dotted_path(robot):
+    cfg = make_config(
+        **{"controller.step_adjust.enabled": True, "controller.step_adjust.deadband": 0.02},
+        alive=2.0,
+    )
+    default = WalkEnvConfig()
+    assert cfg.controller.step_adjust.enabled and cfg.controller.step_adjust.deadband == 0.02
+    assert not default.controller.step_adjust.enabled  # the default is untouched
+    assert cfg.controller.gait == default.controller.gait and cfg.reward.alive == 2.0
+    env = make(robot, **{"controller.step_adjust.enabled": True})
+    assert env.unwrapped.controller.config.step_adjust.enabled  # the env's controller has it
 
 
 def test_plan_action_needs_plan_prior(robot):
