@@ -44,6 +44,10 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-vel \
 		--suite all --episodes 20 --workers $(NPROC) --json docs/results/hybrid_vel.json \
 		--csv docs/results/hybrid_vel.csv --plot docs/figures/results/hybrid-vel
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo --suite push,flat,speed,mismatch \
+		--episodes 20 --workers $(NPROC) --env-kwargs controller.step_adjust.enabled=true \
+		--json docs/results/step_adjust.json --csv docs/results/step_adjust.csv \
+		--plot docs/figures/results/step-adjust
 	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
 		checkpoints/ablations/hybrid checkpoints/ablations/hybrid-warm \
 		checkpoints/ablations/hybrid-vel \
