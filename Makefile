@@ -48,6 +48,10 @@ results: $(STAMP)
 		--episodes 20 --workers $(NPROC) --env-kwargs controller.step_adjust.enabled=true \
 		--json docs/results/step_adjust.json --csv docs/results/step_adjust.csv \
 		--plot docs/figures/results/step-adjust
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/joint-step-adjust \
+		--suite push,flat,speed,mismatch --episodes 20 --workers $(NPROC) \
+		--env-kwargs controller.step_adjust.enabled=true --json docs/results/joint_step_adjust.json \
+		--csv docs/results/joint_step_adjust.csv --plot docs/figures/results/joint-step-adjust
 	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
 		checkpoints/ablations/hybrid checkpoints/ablations/hybrid-warm \
 		checkpoints/ablations/hybrid-vel \
