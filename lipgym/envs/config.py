@@ -235,9 +235,9 @@ class WalkEnvConfig:
 
 def make_config(base: WalkEnvConfig | None = None, **overrides: Any) -> WalkEnvConfig:
     """``base`` with ``overrides``: top-level fields, or fields of ``reward``/``perturbation``
-    given flat (``push=True``, ``alive=2.0``) or as ``"reward.alive"``-style dotted names; the
-    analytical controller's nested fields by their dotted path
-    (``"controller.step_adjust.enabled"``, ``"controller.gait.step_duration"``)."""
+    given flat (``push=True``, ``alive=2.0``); any nested field (also of the analytical
+    controller) by its dotted path (``"reward.alive"``, ``"controller.step_adjust.enabled"``,
+    ``"controller.gait.single_support"``)."""
     base = WalkEnvConfig() if base is None else base
     top = {f.name for f in dataclasses.fields(WalkEnvConfig)}
     nested = {
@@ -247,14 +247,12 @@ def make_config(base: WalkEnvConfig | None = None, **overrides: Any) -> WalkEnvC
     direct: dict[str, Any] = {}
     sub: dict[str, dict[str, Any]] = {"reward": {}, "perturbation": {}}
     for key, value in overrides.items():
-        if key.startswith("controller."):
-            current = direct.get("controller", base.controller)
-            direct["controller"] = _replace_path(current, key.split(".")[1:], value, key)
-        elif "." in key:
-            group, name = key.split(".", 1)
-            if group not in nested or name not in nested[group]:
-                raise ValueError(f"unknown option {key!r}")
-            sub[group][name] = value
+        if "." in key:
+            group, *path = key.split(".")
+            if group not in top:
+                raise ValueError(f"unknown option {key!r}; valid groups: {sorted(top)}")
+            current = direct.get(group, getattr(base, group))
+            direct[group] = _replace_path(current, path, value, key)
         elif key in top:
             direct[key] = value
         elif any(key in names for names in nested.values()):
@@ -273,6 +271,8 @@ def make_config(base: WalkEnvConfig | None = None, **overrides: Any) -> WalkEnvC
 def _replace_path(obj: Any, path: list[str], value: Any, key: str) -> Any:
     """``obj`` (a frozen dataclass) with the field at ``path`` set to ``value``; each level is
     rebuilt, so its own checks run. ``key`` (the dotted option) names any error."""
+    if not dataclasses.is_dataclass(obj):
+        raise ValueError(f"unknown option {key!r}: {type(obj).__name__} has no fields")
     names = sorted(f.name for f in dataclasses.fields(obj))
     name = path[0]
     if name not in names:
@@ -282,10 +282,7 @@ def _replace_path(obj: Any, path: list[str], value: Any, key: str) -> Any:
     if len(path) == 1:
         new = _tuples({name: value})[name]
     else:
-        child = getattr(obj, name)
-        if not dataclasses.is_dataclass(child):
-            raise ValueError(f"unknown option {key!r}: {name!r} has no fields")
-        new = _replace_path(child, path[1:], value, key)
+        new = _replace_path(getattr(obj, name), path[1:], value, key)
     return dataclasses.replace(obj, **{name: new})
 
 
