@@ -14,7 +14,12 @@ With no checkpoint given, the shipped one under ``checkpoints/`` (:data:`SHIPPED
 evaluated if there is one, else only plan-only; with no arguments at all, on every suite, 20
 episodes per scenario (and per push level), one worker per CPU. Each checkpoint acts through the
 control interface it was trained with (``agents.evaluation.INTERFACE_FIELDS`` of its training
-config: ``prior``, ``action`` and their scales), unless ``--env-kwargs`` sets them.
+config: ``prior``, ``action`` and their scales) and on the controller it was trained on top of
+(``PRIOR_FIELDS``: the online step adjustment on or off), unless ``--env-kwargs`` sets them. When
+a checkpoint acts on top of the step adjustment, a second baseline ``plan-only+step-adjust`` (the
+same controller, zero residual) runs beside ``plan-only`` (the controller as registered), so the
+table shows both what the residual adds to its own controller and what it gives over the
+registered one (``--step-adjust-baseline`` / ``--no-step-adjust-baseline`` force it).
 
 Suites (scenarios: see :mod:`agents.evaluation`): ``flat`` (the default command range of
 G1Walk-v0, 1000 steps = 20 s), ``speed`` (``speed-0.1`` … ``speed-0.6``: forward command in m/s),
@@ -58,6 +63,7 @@ from agents.compare import vs_plan_only
 from agents.evaluation import (
     EVAL_ENV,
     PLAN_ONLY,
+    PLAN_ONLY_STEP_ADJUST,
     SUITES,
     AgentSpec,
     Scenario,
@@ -75,6 +81,7 @@ from agents.evaluation import (
     print_report,
     run_episode,
     training_env_config,
+    uses_step_adjust,
     versions,
     write_csv,
     write_plots,
@@ -209,8 +216,13 @@ def evaluate(
     workers: int = 1,
     env_kwargs: dict[str, Any] | None = None,
     max_episode_steps: int | None = None,
+    step_adjust_baseline: bool | None = None,
 ) -> dict[str, Any]:
-    """Run the evaluation; the report (the JSON layout)."""
+    """Run the evaluation; the report (the JSON layout).
+
+    ``step_adjust_baseline``: also run plan-only with the controller's step adjustment
+    (:data:`PLAN_ONLY_STEP_ADJUST`); None: when a checkpoint acts on top of it (its training
+    config turned it on) and ``env_kwargs`` do not turn it on for every agent."""
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     t0 = time.perf_counter()
@@ -234,12 +246,19 @@ def evaluate(
     ]
     _STATE["scenarios"] = scenarios
     agents = [PLAN_ONLY]
+    adjusting = False
     for path in checkpoints:  # each checked against the env it will act in
-        probe = make_env(EVAL_ENV, {**_checkpoint_interface(path), **_STATE["env_kwargs"]}, robot)
+        kwargs = {**_checkpoint_interface(path), **_STATE["env_kwargs"]}
+        adjusting |= uses_step_adjust(kwargs)
+        probe = make_env(EVAL_ENV, kwargs, robot)
         try:
             agents.append(load_agent_spec(path, probe))
         finally:
             probe.close()
+    if step_adjust_baseline is None:
+        step_adjust_baseline = adjusting and not uses_step_adjust(_STATE["env_kwargs"])
+    if step_adjust_baseline:
+        agents.insert(1, PLAN_ONLY_STEP_ADJUST)
     names = [a.name for a in agents]
     for i, a in enumerate(agents):  # unique names (two runs may share a model stem)
         if names.count(a.name) > 1:
@@ -353,6 +372,21 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--video", help="write one mp4 per agent and scenario into this directory")
     p.add_argument("--env-kwargs", nargs="*", default=None, help="JSON or key=value items")
     p.add_argument("--max-episode-steps", type=int, default=None, help="cap episode length")
+    sa = p.add_mutually_exclusive_group()
+    sa.add_argument(
+        "--step-adjust-baseline",
+        dest="step_adjust_baseline",
+        action="store_true",
+        default=None,
+        help="also run plan-only with the controller's step adjustment (default: when a "
+        "checkpoint was trained on top of it)",
+    )
+    sa.add_argument(
+        "--no-step-adjust-baseline",
+        dest="step_adjust_baseline",
+        action="store_false",
+        help="never run the step-adjusting plan-only baseline",
+    )
     p.add_argument("--quiet", action="store_true", help="no table")
     return p
 
@@ -370,6 +404,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         workers=args.workers,
         env_kwargs=parse_env_kwargs(args.env_kwargs),
         max_episode_steps=args.max_episode_steps,
+        step_adjust_baseline=args.step_adjust_baseline,
     )
     if not args.quiet:
         print_report(report)

@@ -66,6 +66,7 @@ __all__ = [
     "INTERFACE_FIELDS",
     "METRICS",
     "PLAN_ONLY",
+    "PLAN_ONLY_STEP_ADJUST",
     "SUITES",
     "AgentSpec",
     "Scenario",
@@ -85,6 +86,7 @@ __all__ = [
     "print_report",
     "run_episode",
     "training_env_config",
+    "uses_step_adjust",
     "versions",
     "write_csv",
     "write_plots",
@@ -151,6 +153,14 @@ class AgentSpec:
 
 
 PLAN_ONLY = AgentSpec(PlanOnlyAgent.name)
+
+#: the plan-only controller with its online step adjustment on (the prior of a checkpoint trained
+#: with ``controller.step_adjust.enabled=true``): the baseline that tells what such a residual
+#: adds to the controller it acts on, beside :data:`PLAN_ONLY` (the controller as registered)
+PLAN_ONLY_STEP_ADJUST = AgentSpec(
+    f"{PlanOnlyAgent.name}+step-adjust",
+    env_config={"controller": {"step_adjust": {"enabled": True}}},
+)
 
 
 def _run_config(path: str | Path) -> tuple[Path, dict[str, Any], dict[str, Any]]:
@@ -225,9 +235,35 @@ INTERFACE_FIELDS = (
 )
 
 
+#: the controller options that are part of a checkpoint's prior (dotted paths into the env
+#: config): the residual was trained on top of the controller with these settings
+PRIOR_FIELDS = ("controller.step_adjust.enabled",)
+
+
+def _at_path(config: dict[str, Any], path: str) -> tuple[bool, Any]:
+    node: Any = config
+    for part in path.split("."):
+        if not isinstance(node, dict) or part not in node:
+            return False, None
+        node = node[part]
+    return True, node
+
+
 def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
-    """The :data:`INTERFACE_FIELDS` of a training env config ({} for none: plan-only)."""
-    return {k: env_config[k] for k in INTERFACE_FIELDS if k in (env_config or {})}
+    """The :data:`INTERFACE_FIELDS` and :data:`PRIOR_FIELDS` (by dotted path) of a training env
+    config ({} for none: plan-only as registered)."""
+    cfg = env_config or {}
+    out = {k: cfg[k] for k in INTERFACE_FIELDS if k in cfg}
+    for path in PRIOR_FIELDS:
+        found, value = _at_path(cfg, path)
+        if found:
+            out[path] = value
+    return out
+
+
+def uses_step_adjust(interface: dict[str, Any]) -> bool:
+    """Whether an agent with this control interface walks with the controller's step adjustment."""
+    return bool(interface.get("controller.step_adjust.enabled", False))
 
 
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:

@@ -26,7 +26,14 @@ sys.path.insert(0, str(ROOT))  # train.py, evaluate.py and agents/ live at the t
 import evaluate  # noqa: E402
 import train  # noqa: E402
 from agents.checkpoints import ALGOS, CheckpointError, atomic_write_json, save_checkpoint  # noqa: E402
-from agents.evaluation import EVAL_ENV, METRICS, Scenario, config_as_json, impulse_at_50  # noqa: E402
+from agents.evaluation import (  # noqa: E402
+    EVAL_ENV,
+    METRICS,
+    Scenario,
+    config_as_json,
+    impulse_at_50,
+    make_env,
+)
 from agents.hyperparams import load_hyperparams  # noqa: E402
 from lipgym.envs import make_config  # noqa: E402
 
@@ -118,6 +125,36 @@ def test_checkpoint_acts_through_its_training_interface(trained_run, tmp_path):
     plan, scratch = report["results"]
     assert plan["distance_m"] > 0.05  # walks (the start transfer is 0.6 s of the 1.2 s)
     assert abs(scratch["distance_m"]) < 0.5 * plan["distance_m"]  # nominal pose: stands
+
+
+def test_checkpoint_on_the_step_adjustment_gets_its_controller_and_baseline(trained_run, tmp_path):
+    """Trained on top of the step adjustment: it acts with it, and plan-only+step-adjust runs."""
+    run = _copy(trained_run, tmp_path / "sa")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    cfg["env_config"]["controller"]["step_adjust"]["enabled"] = True
+    cfg_path.write_text(json.dumps(cfg))
+    report = evaluate.evaluate([run], suite="flat", episodes=1, max_episode_steps=60)
+    names = [a["name"] for a in report["agents"]]
+    assert names == ["plan-only", "plan-only+step-adjust", "sa/final_model"]
+    assert report["agents"][0]["interface"] == {}
+    assert report["agents"][1]["interface"] == {"controller.step_adjust.enabled": True}
+    assert report["agents"][2]["interface"]["controller.step_adjust.enabled"] is True
+    assert report["config_mismatches"] == {"sa/final_model": []}
+    assert [r["agent"] for r in report["results"]] == names
+    # the episodes are built with the agent's controller
+    sc = evaluate._STATE["scenarios"][0]
+    for agent, on in zip(evaluate._STATE["agents"], (False, True, True), strict=True):
+        env = make_env(EVAL_ENV, evaluate.episode_overrides(sc, None, 0, agent))
+        assert env.unwrapped.config.controller.step_adjust.enabled is on
+        env.close()
+    # --env-kwargs turn it on for every agent: no second baseline
+    report = evaluate.evaluate(
+        [run], suite="flat", episodes=1, max_episode_steps=20,
+        env_kwargs={"controller.step_adjust.enabled": True},
+    )  # fmt: skip
+    assert [a["name"] for a in report["agents"]] == ["plan-only", "sa/final_model"]
+    assert report["agents"][0]["interface"] == {}
 
 
 def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
