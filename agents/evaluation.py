@@ -18,6 +18,10 @@ Per (agent, scenario) metrics (:func:`aggregate`):
   a measured ZMP).
 - ``push_impulse_50_Ns``: impulse where survival falls to 50 %, linear between the last sweep
   level with ≥ 50 % and the first with < 50 %; None outside push scenarios or outside the sweep.
+  Both push directions of a sweep pool into it: where one direction survives every level up to
+  ``J`` and the other none, the pooled survival is exactly 50 % up to ``J`` and the pooled J50 is
+  ``J``; ``push_impulse_50_by_direction_Ns`` (``{direction: J50}``, same rule per direction) shows
+  which side holds.
 - ``cost_of_transport``: Σ |τ·q̇| dt over the 12 leg joints / (m g · distance), pooled over
   episodes; τ·q̇ is sampled once per env step (50 Hz) from the env's ``data`` (an estimate of the
   500 Hz physics), m the simulated (possibly randomized) total mass.
@@ -437,6 +441,16 @@ def aggregate(episodes: list[dict[str, Any]], scenario: Scenario) -> dict[str, A
                 }
             )
         out["push_impulse_50_Ns"] = impulse_at_50(curve)
+        out["push_impulse_50_by_direction_Ns"] = {
+            label: impulse_at_50(
+                [
+                    {"impulse_Ns": c["impulse_Ns"], "survival": c["survival_by_direction"][label]}
+                    for c in curve
+                    if label in c["survival_by_direction"]
+                ]
+            )
+            for label, _ in scenario.directions
+        }
         out["survival_curve"] = curve
     return out
 

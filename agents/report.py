@@ -69,7 +69,10 @@ def print_report(report: dict[str, Any], console=None) -> None:
     for r in report["results"]:
         if "survival_curve" in r:
             pts = "  ".join(f"{c['impulse_Ns']:g}:{c['survival']:.2f}" for c in r["survival_curve"])
-            console.print(escape(f"{r['agent']} {r['scenario']} survival by N·s  {pts}"))
+            by_dir = r.get("push_impulse_50_by_direction_Ns") or {}
+            j50 = ", ".join(f"{k} {format_value(v)}" for k, v in by_dir.items())
+            tail = f"  (J50 by direction N·s: {j50})" if j50 else ""
+            console.print(escape(f"{r['agent']} {r['scenario']} survival by N·s  {pts}{tail}"))
     for s in report["skipped"]:
         console.print(f"[yellow]skipped {escape(s['scenario'])}[/]: {escape(s['reason'])}")
     for agent, diffs in report["config_mismatches"].items():

@@ -414,3 +414,26 @@ def test_sigterm_saves_a_final_checkpoint(tmp_path):
     assert cfg["interrupted"] is True and 0 < cfg["num_timesteps"] < 1_000_000
     assert cfg["wall_time_s"] > 0 and (run / "final_model.zip").exists()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # restored
+
+
+def test_push_j50_by_direction():
+    """Right survives up to 12 N·s, left only 2: pooled J50 12 (a 50 % plateau), by side 12 / 2."""
+    from agents.evaluation import aggregate
+
+    levels = (2.0, 6.0, 12.0, 15.0)
+    sc = Scenario("push-lateral", levels=levels, directions=(("left", 1.6), ("right", -1.6)))
+    zero = dict.fromkeys(
+        ("distance_m", "vel_sq", "n_vel", "com_sq", "n_com", "zmp_sq", "n_zmp", "energy_J",
+         "abs_action", "n_action", "mass_g_N"), 0.0,
+    )  # fmt: skip
+    eps = [
+        {**zero, "time_s": 1.0, "steps": 10, "termination": None, "push_delivered_Ns": j,
+         "level": li, "index": i, "survived": (j <= 2.0) if i % 2 == 0 else (j <= 12.0)}
+        for li, j in enumerate(levels)
+        for i in range(4)
+    ]  # fmt: skip
+    out = aggregate(eps, sc)
+    assert out["push_impulse_50_Ns"] == pytest.approx(12.0)
+    by_dir = out["push_impulse_50_by_direction_Ns"]
+    assert by_dir["right"] == pytest.approx(12.0 + 0.5 / 1.0 * 3.0)  # 1.0 at 12, 0.0 at 15
+    assert by_dir["left"] == pytest.approx(2.0 + 0.5 / 1.0 * 4.0)
