@@ -233,3 +233,42 @@ def test_bench_push_trials_and_delivered_impulse(robot):
         assert res.delivered_Ns == pytest.approx(3.0, rel=1e-9)
     finally:
         sys.modules.pop("bench_push", None)
+
+
+# ---------------------------------------------------------------------------- across episodes
+
+
+def test_env_reset_forgets_the_adjustments():
+    """An env reused across episodes walks a seed's episode as a fresh env does, bit for bit.
+
+    The adjuster keys each moved footstep's base by its global placement index, which the next
+    episode's plan starts again: without a reset the second episode's footsteps were limited
+    around the first one's (and every episode after the first of a training env fell ≈ 5 s in).
+    """
+    import gymnasium as gym
+
+    import lipgym  # noqa: F401  (registers the envs)
+
+    kwargs = {
+        "controller.step_adjust.enabled": True,
+        "perturbation.push": True,
+        "push_impulse_range": (9.0, 9.0),
+        "push_interval_range": (1.5, 1.5),
+        "vx_range": (0.25, 0.25),
+    }
+
+    def episode(env, seed, steps):
+        obs, _ = env.reset(seed=seed)
+        out = [obs]
+        for _ in range(steps):
+            obs, *_ = env.step(np.zeros(env.action_space.shape))
+            out.append(obs)
+        return np.array(out), env.unwrapped.controller.adjuster.n_adjustments
+
+    reused = gym.make("lipgym/G1Walk-v0", **kwargs)
+    _, n_first = episode(reused, 3, 200)
+    assert n_first >= 1  # the first episode did move footsteps
+    again, n_again = episode(reused, 4, 200)
+    fresh, n_fresh = episode(gym.make("lipgym/G1Walk-v0", **kwargs), 4, 200)
+    assert n_again == n_fresh >= 1
+    np.testing.assert_array_equal(again, fresh)

@@ -165,6 +165,7 @@ class AnalyticalController:
             self.config.gait, feet[0], feet[1], com[:2], com_vel[:2], t0=0.0, command=command
         )
         self.stabilizer.reset()
+        self.adjuster.reset()
         self._cache = None
         self._ik_cache = None
         self._tick = -1

@@ -132,6 +132,11 @@ class StepAdjuster:
     def __init__(self, config: StepAdjustConfig, gait: GaitConfig) -> None:
         self.config = config
         self.gait = gait
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every adjustment: call it with a new plan (a new episode). The footsteps'
+        bases are keyed by their global placement index, which a new plan starts again."""
         self.last_shift = np.zeros(2)
         self.n_adjustments = 0
         self.shifts: dict[int, NDArray[np.float64]] = {}
