@@ -364,8 +364,11 @@ def main(argv: list[str] | None = None) -> Path:
         config["wall_time_s"] = config.get("wall_time_s", 0.0) + time.perf_counter() - t0
         config["interrupted"] = interrupted
         atomic_write_json(run_dir / "config.json", config)
-        venv.close()
-        eval_env.close()
+        for env in (venv, eval_env):
+            try:
+                env.close()
+            except (BrokenPipeError, EOFError, ConnectionResetError):
+                pass  # a signal to the whole process group ended the env workers already
     print(f"saved {path} ({model.num_timesteps} steps) in {run_dir}")
     return run_dir
 
