@@ -52,13 +52,18 @@ results: $(STAMP)
 		--suite push,flat,speed,mismatch --episodes 20 --workers $(NPROC) \
 		--env-kwargs controller.step_adjust.enabled=true --json docs/results/joint_step_adjust.json \
 		--csv docs/results/joint_step_adjust.csv --plot docs/figures/results/joint-step-adjust
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust --suite all \
+		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
+		--csv docs/results/residual_step_adjust.csv \
+		--plot docs/figures/results/residual-step-adjust
 	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
 		checkpoints/ablations/hybrid checkpoints/ablations/hybrid-warm \
-		checkpoints/ablations/hybrid-vel \
+		checkpoints/ablations/hybrid-vel checkpoints/ablations/residual-step-adjust \
 		--labels "residual (shipped run)" "residual, 0.1-0.3 m/s commands" \
 		"scratch (prior=none)" "residual, no plan reward" "residual, hybrid action" \
 		"hybrid, warm-started from the joint residual" \
 		"hybrid, velocity-weighted, warm from the 300k joint" \
+		"joint residual on the step adjustment, warm from the 300k joint" \
 		--plan-only --each \
 		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
 	for d in left:8 right:10 forward:12 backward:12; do \
