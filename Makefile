@@ -71,6 +71,11 @@ results: $(STAMP)
 			checkpoints/ablations/hybrid --direction $${d%%:*} --impulse $${d##*:} \
 			--out docs/figures/results/push_trace_$${d%%:*}_$${d##*:}.png; \
 	done
+	for d in left:8 forward:12 backward:14; do \
+		MUJOCO_GL=egl $(PY) -m agents.push_trace checkpoints/ablations/residual-step-adjust \
+			--direction $${d%%:*} --impulse $${d##*:} \
+			--out docs/figures/results/residual-step-adjust/push_trace_$${d%%:*}_$${d##*:}.png; \
+	done
 	cp docs/results/eval.json checkpoints/residual-ppo/eval.json
 
 train: $(STAMP)

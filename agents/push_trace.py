@@ -25,6 +25,7 @@ import numpy as np
 from agents.evaluation import (
     EVAL_ENV,
     PLAN_ONLY,
+    PLAN_ONLY_STEP_ADJUST,
     AgentSpec,
     agent_interface,
     agent_policy,
@@ -35,6 +36,7 @@ from agents.evaluation import (
     load_agent_spec,
     make_env,
     training_env_config,
+    uses_step_adjust,
 )
 from agents.scenarios import PUSH_DIRECTIONS
 from lipgym.envs import make_config
@@ -236,7 +238,10 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
     clear_cache()
     agents = [PLAN_ONLY]
     for path in args.checkpoints:  # each in the env of its own control interface
-        probe = make_env(EVAL_ENV, interface_of(training_env_config(path)), robot)
+        interface = interface_of(training_env_config(path))
+        if uses_step_adjust(interface) and PLAN_ONLY_STEP_ADJUST not in agents:
+            agents.insert(1, PLAN_ONLY_STEP_ADJUST)  # the zero residual on the same controller
+        probe = make_env(EVAL_ENV, interface, robot)
         try:
             agents.append(load_agent_spec(path, probe))
         finally:
