@@ -62,13 +62,12 @@ from agents.checkpoints import CheckpointError, atomic_write_json
 from agents.compare import vs_plan_only
 from agents.evaluation import (
     EVAL_ENV,
-    PLAN_ONLY,
-    PLAN_ONLY_STEP_ADJUST,
     SUITES,
     AgentSpec,
     Scenario,
     agent_interface,
     aggregate,
+    baseline_agents,
     build_suite,
     clear_cache,
     config_as_json,
@@ -81,7 +80,6 @@ from agents.evaluation import (
     print_report,
     run_episode,
     training_env_config,
-    uses_step_adjust,
     versions,
     write_csv,
     write_plots,
@@ -220,9 +218,8 @@ def evaluate(
 ) -> dict[str, Any]:
     """Run the evaluation; the report (the JSON layout).
 
-    ``step_adjust_baseline``: also run plan-only with the controller's step adjustment
-    (:data:`PLAN_ONLY_STEP_ADJUST`); None: when a checkpoint acts on top of it (its training
-    config turned it on) and ``env_kwargs`` do not turn it on for every agent."""
+    ``step_adjust_baseline``: also run plan-only with the controller's step adjustment; None:
+    when a checkpoint acts on top of it (:func:`agents.evaluation.baseline_agents`)."""
     if episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {episodes}")
     t0 = time.perf_counter()
@@ -245,20 +242,15 @@ def evaluate(
         )
     ]
     _STATE["scenarios"] = scenarios
-    agents = [PLAN_ONLY]
-    adjusting = False
+    loaded, interfaces = [], []
     for path in checkpoints:  # each checked against the env it will act in
-        kwargs = {**_checkpoint_interface(path), **_STATE["env_kwargs"]}
-        adjusting |= uses_step_adjust(kwargs)
-        probe = make_env(EVAL_ENV, kwargs, robot)
+        interfaces.append({**_checkpoint_interface(path), **_STATE["env_kwargs"]})
+        probe = make_env(EVAL_ENV, interfaces[-1], robot)
         try:
-            agents.append(load_agent_spec(path, probe))
+            loaded.append(load_agent_spec(path, probe))
         finally:
             probe.close()
-    if step_adjust_baseline is None:
-        step_adjust_baseline = adjusting and not uses_step_adjust(_STATE["env_kwargs"])
-    if step_adjust_baseline:
-        agents.insert(1, PLAN_ONLY_STEP_ADJUST)
+    agents = baseline_agents(interfaces, _STATE["env_kwargs"], step_adjust_baseline) + loaded
     names = [a.name for a in agents]
     for i, a in enumerate(agents):  # unique names (two runs may share a model stem)
         if names.count(a.name) > 1:

@@ -71,12 +71,14 @@ __all__ = [
     "METRICS",
     "PLAN_ONLY",
     "PLAN_ONLY_STEP_ADJUST",
+    "STEP_ADJUST",
     "SUITES",
     "AgentSpec",
     "Scenario",
     "agent_interface",
     "agent_policy",
     "aggregate",
+    "baseline_agents",
     "build_suite",
     "clear_cache",
     "config_as_json",
@@ -163,7 +165,7 @@ PLAN_ONLY = AgentSpec(PlanOnlyAgent.name)
 #: adds to the controller it acts on, beside :data:`PLAN_ONLY` (the controller as registered)
 PLAN_ONLY_STEP_ADJUST = AgentSpec(
     f"{PlanOnlyAgent.name}+step-adjust",
-    env_config={"controller": {"step_adjust": {"enabled": True}}},
+    env_config={"controller": {"step_adjust": {"enabled": True}}},  # STEP_ADJUST, nested
 )
 
 
@@ -239,9 +241,12 @@ INTERFACE_FIELDS = (
 )
 
 
+#: the option that turns the controller's online step adjustment on (a dotted env option)
+STEP_ADJUST = "controller.step_adjust.enabled"
+
 #: the controller options that are part of a checkpoint's prior (dotted paths into the env
 #: config): the residual was trained on top of the controller with these settings
-PRIOR_FIELDS = ("controller.step_adjust.enabled",)
+PRIOR_FIELDS = (STEP_ADJUST,)
 
 
 def _at_path(config: dict[str, Any], path: str) -> tuple[bool, Any]:
@@ -267,7 +272,21 @@ def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
 
 def uses_step_adjust(interface: dict[str, Any]) -> bool:
     """Whether an agent with this control interface walks with the controller's step adjustment."""
-    return bool(interface.get("controller.step_adjust.enabled", False))
+    return bool(interface.get(STEP_ADJUST, False))
+
+
+def baseline_agents(
+    interfaces: list[dict[str, Any]],
+    shared: dict[str, Any] | None = None,
+    step_adjust: bool | None = None,
+) -> list[AgentSpec]:
+    """The baselines to run beside checkpoints acting through ``interfaces`` (each with the
+    ``shared`` env options every agent gets already applied): :data:`PLAN_ONLY`, and
+    :data:`PLAN_ONLY_STEP_ADJUST` if ``step_adjust`` — None: when a checkpoint acts on the step
+    adjustment and ``shared`` does not turn it on for every agent anyway."""
+    if step_adjust is None:
+        step_adjust = any(map(uses_step_adjust, interfaces)) and not uses_step_adjust(shared or {})
+    return [PLAN_ONLY, PLAN_ONLY_STEP_ADJUST] if step_adjust else [PLAN_ONLY]
 
 
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:

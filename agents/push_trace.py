@@ -24,11 +24,10 @@ import numpy as np
 
 from agents.evaluation import (
     EVAL_ENV,
-    PLAN_ONLY,
-    PLAN_ONLY_STEP_ADJUST,
     AgentSpec,
     agent_interface,
     agent_policy,
+    baseline_agents,
     build_suite,
     clear_cache,
     episode_seed,
@@ -36,7 +35,6 @@ from agents.evaluation import (
     load_agent_spec,
     make_env,
     training_env_config,
-    uses_step_adjust,
 )
 from agents.scenarios import PUSH_DIRECTIONS
 from lipgym.envs import make_config
@@ -236,16 +234,15 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
 
     robot = load_model(G1)
     clear_cache()
-    agents = [PLAN_ONLY]
+    loaded, interfaces = [], []
     for path in args.checkpoints:  # each in the env of its own control interface
-        interface = interface_of(training_env_config(path))
-        if uses_step_adjust(interface) and PLAN_ONLY_STEP_ADJUST not in agents:
-            agents.insert(1, PLAN_ONLY_STEP_ADJUST)  # the zero residual on the same controller
-        probe = make_env(EVAL_ENV, interface, robot)
+        interfaces.append(interface_of(training_env_config(path)))
+        probe = make_env(EVAL_ENV, interfaces[-1], robot)
         try:
-            agents.append(load_agent_spec(path, probe))
+            loaded.append(load_agent_spec(path, probe))
         finally:
             probe.close()
+    agents = baseline_agents(interfaces) + loaded
     traces = {
         a.name: trace_push(a, args.direction, args.impulse, args.episode, args.seed, robot)
         for a in agents

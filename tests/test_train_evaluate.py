@@ -29,6 +29,7 @@ from agents.checkpoints import ALGOS, CheckpointError, atomic_write_json, save_c
 from agents.evaluation import (  # noqa: E402
     EVAL_ENV,
     METRICS,
+    PLAN_ONLY,
     Scenario,
     config_as_json,
     impulse_at_50,
@@ -350,7 +351,7 @@ def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):
         assert acts.shape[0] == trace["steps"] and np.abs(acts).max() <= 1.0
     assert not np.array(plan["action"]).any() and np.array(trained["action"]).any()
     with pytest.raises(ValueError, match="direction"):
-        push_trace.trace_push(evaluate.PLAN_ONLY, direction="up")
+        push_trace.trace_push(PLAN_ONLY, direction="up")
 
 
 def test_warm_start_hybrid_acts_as_its_joint_source(trained_run, tmp_path):
