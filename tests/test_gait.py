@@ -123,6 +123,61 @@ def test_swing_is_smooth_with_zero_velocity_at_contact():
     np.testing.assert_allclose(moved.evaluate(1.6)[0][[0, 1, 3]], [0.5, 0.1, 0.1], atol=1e-12)
 
 
+@pytest.mark.parametrize("depth", [0.0, 0.01])
+def test_swing_retimed_mid_air_is_c2_and_lands_at_rest(depth):
+    sw = SwingTrajectory.between([0, 0.1, 0], [0.4, 0.12, 0.2], 1.0, 1.6, 0.05, depth)
+    early = sw.retime(1.2, 1.4)
+    assert (early.t_lift, early.t_land) == (1.2, 1.4)
+    eps = 1e-6  # position, velocity and acceleration at the re-timing instant
+    p0, v0 = sw.evaluate(1.2)
+    q0, w0 = early.evaluate(1.2)
+    np.testing.assert_allclose(q0, p0, atol=1e-12)
+    np.testing.assert_allclose(w0, v0, atol=1e-9)
+    acc_old = (sw.evaluate(1.2 + eps)[1] - sw.evaluate(1.2 - eps)[1]) / (2 * eps)
+    acc_new = (early.evaluate(1.2 + eps)[1] - v0) / eps
+    np.testing.assert_allclose(acc_new, acc_old, atol=1e-3)
+    pose, rate = early.evaluate(1.4)
+    np.testing.assert_allclose(pose, [0.4, 0.12, -depth, 0.2], atol=1e-12)
+    np.testing.assert_allclose(rate, 0.0, atol=1e-12)
+    # it is over at 1.4: later times hold the landing, and a retarget keeps the new timing
+    np.testing.assert_allclose(early.evaluate(1.5)[0], pose, atol=1e-12)
+    moved = early.retarget(1.3, [0.45, 0.1, 0.2])
+    np.testing.assert_allclose(moved.evaluate(1.3)[0], early.evaluate(1.3)[0], atol=1e-12)
+    np.testing.assert_allclose(moved.evaluate(1.4)[0], [0.45, 0.1, -depth, 0.2], atol=1e-12)
+    with pytest.raises(ValueError, match="t must be in"):
+        sw.retime(1.7, 1.8)
+    with pytest.raises(ValueError, match="t_land must be > t"):
+        sw.retime(1.3, 1.3)
+
+
+def test_land_earlier_moves_every_later_step_as_much_sooner():
+    gp = planner()
+    t = 2.0  # the right foot swings 1.6–2.2
+    list(walk(gp, t))
+    gp.replan(t)
+    k = gp.plan._step_at(t)
+    lift, land = gp.plan.t_lift, gp.plan.t_land
+    assert lift[k] < t < land[k]
+    gp.land_earlier(k, t + 0.1, t)
+    plan = gp.replan(t)
+    shift = t + 0.1 - land[k]
+    assert plan.t_land[k] == pytest.approx(t + 0.1)
+    np.testing.assert_allclose(np.array(plan.t_lift[k + 1 :]), np.array(lift[k + 1 :]) + shift)
+    np.testing.assert_allclose(np.array(plan.t_land[k + 1 :]), np.array(land[k + 1 :]) + shift)
+    # the swing lands then, the ZMP transfer starts then, and the walk goes on from there
+    assert not plan.reference(t + 0.09).contact.all()
+    ref = plan.reference(t + 0.1)
+    assert ref.contact.all() and ref.phase == "double"
+    refs = list(walk(gp, 6.0, t_start=t))
+    assert refs[-1].com_pos[0] > refs[0].com_pos[0] + 0.5
+    with pytest.raises(ValueError, match="not in the air"):
+        gp.land_earlier(len(gp.plan.placements) - 1, 6.1, 6.0)
+    gp2 = planner()
+    list(walk(gp2, t))
+    with pytest.raises(ValueError, match="t_land must be in"):
+        gp2.land_earlier(k, land[k] + 0.1, t)
+
+
 @pytest.mark.parametrize("t_change", [1.1, 1.45, 2.37, 3.0])
 def test_new_command_replans_c1(t_change):
     gp = planner()

@@ -122,6 +122,49 @@ def test_limits_and_foot_separation():
     assert (fwd / cfg.max_forward) ** 2 + (out / cfg.max_outward) ** 2 == pytest.approx(1.0)
 
 
+def test_step_timing_lands_sooner_only_when_the_step_is_beyond_its_limits():
+    k = 3
+    cfg = StepAdjustConfig(enabled=True, step_timing=True)
+    # within the limits at the planned landing: the timing is left alone
+    gait, planner, t = _planner_in_swing(into=0.15)
+    planned = planner.plan.t_land[k]
+    adj = StepAdjuster(cfg, gait)
+    assert adj.update(planner, t, *_measured(gait, planner, t, [0.06, 0.0]))
+    assert adj.n_retimes == 0 and planner.plan.t_land[k] == planned
+    # beyond them: the latest landing on the grid whose step fits (eq. 23 with s of that landing)
+    gait, planner, t = _planner_in_swing(into=0.15)
+    before = planner.plan.placements[k].xy.copy()
+    adj = StepAdjuster(cfg, gait)
+    com, vel = _measured(gait, planner, t, [0.09, 0.0])
+    assert adj.update(planner, t, com, vel)
+    t_new = planner.plan.t_land[k]
+    assert adj.n_retimes == 1 and t_new < planned - 1e-9
+    n_grid = (planned - t_new) / cfg.timing_resolution
+    assert n_grid == pytest.approx(round(n_grid), abs=1e-9)
+    moved = planner.plan.placements[k].xy - before
+    assert 0.5 * cfg.max_forward < moved[0] < cfg.max_forward  # fits: not clipped
+    # landed one grid step later, the same error would ask more than the limit
+    gait2, planner2, _ = _planner_in_swing(into=0.15)
+    planner2.land_earlier(k, t_new + cfg.timing_resolution, t)
+    planner2.replan(t)
+    late = StepAdjuster(StepAdjustConfig(enabled=True), gait2)
+    assert late.update(planner2, t, com, vel)
+    moved_late = planner2.plan.placements[k].xy - before
+    assert moved_late[0] == pytest.approx(cfg.max_forward, abs=1e-9)
+    # far beyond: the earliest landing allowed, clipped step
+    gait, planner, t = _planner_in_swing(into=0.15)
+    adj = StepAdjuster(cfg, gait)
+    assert adj.update(planner, t, *_measured(gait, planner, t, [1.0, 0.0]))
+    plan = planner.plan
+    earliest = max(t + cfg.min_time_to_land, plan.t_lift[k] + cfg.min_single_support)
+    assert plan.t_land[k] == pytest.approx(earliest, abs=cfg.timing_resolution + 1e-9)
+    assert plan.t_land[k] >= earliest - 1e-9
+    with pytest.raises(ValueError, match="timing_resolution"):
+        StepAdjustConfig(timing_resolution=0.0)
+    with pytest.raises(ValueError, match="min_time_to_land"):
+        StepAdjustConfig(min_time_to_land=-0.1)
+
+
 def test_disabled_does_nothing_and_validation():
     gait, planner, t = _planner_in_swing()
     adj = StepAdjuster(StepAdjustConfig(enabled=False), gait)

@@ -83,6 +83,12 @@ class StepAdjustConfig:
             footstep's heading frame, relative to where it was before its first adjustment;
             outward is away from the stance foot; (forward or backward, outward) together stay
             inside the ellipse of their limits.
+        step_timing: when the step the constraint asks of the swinging foot is beyond those
+            limits, land it sooner (:meth:`GaitPlanner.land_earlier`): the latest landing whose
+            step fits, else the earliest allowed.
+        min_time_to_land: earliest landing after now (s) that ``step_timing`` may ask.
+        min_single_support: shortest single support (s) from lift-off that it may leave.
+        timing_resolution: the landing times it tries are this far apart (s).
     """
 
     enabled: bool = False
@@ -97,6 +103,10 @@ class StepAdjustConfig:
     max_backward: float = 0.20
     max_outward: float = 0.20
     max_inward: float = 0.04
+    step_timing: bool = False
+    min_time_to_land: float = 0.15
+    min_single_support: float = 0.3
+    timing_resolution: float = 0.02
 
     def __post_init__(self) -> None:
         for name in (
@@ -109,10 +119,20 @@ class StepAdjustConfig:
             "max_backward",
             "max_outward",
             "max_inward",
+            "min_time_to_land",
+            "min_single_support",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
+        res = self.timing_resolution
+        if not (math.isfinite(res) and res > 0):
+            raise ValueError(f"timing_resolution must be finite and > 0, got {res}")
+
+
+def _beyond(wanted: NDArray[np.float64], total: NDArray[np.float64], tol: float) -> bool:
+    """Whether the limits cut the shift the constraint asks by more than ``tol`` (m)."""
+    return float(np.hypot(*(wanted - total))) > max(tol, 1e-9)
 
 
 def _rot(yaw: float) -> NDArray[np.float64]:
@@ -126,6 +146,7 @@ class StepAdjuster:
     Attributes:
         last_shift: the last (dx, dy) applied (m, world).
         n_adjustments: number of footstep changes made.
+        n_retimes: number of landings moved sooner (``step_timing``).
         shifts: ``{global placement index: total (dx, dy)}`` applied to each footstep (m, world).
     """
 
@@ -139,6 +160,7 @@ class StepAdjuster:
         bases are keyed by their global placement index, which a new plan starts again."""
         self.last_shift = np.zeros(2)
         self.n_adjustments = 0
+        self.n_retimes = 0
         self.shifts: dict[int, NDArray[np.float64]] = {}
         self._base: dict[int, NDArray[np.float64]] = {}
 
@@ -161,8 +183,9 @@ class StepAdjuster:
         err: NDArray[np.float64],
         s: float,
         stance_yaw: float,
-    ) -> NDArray[np.float64]:
-        """Total shift (world, m) of placement ``idx`` beyond its base from the error ``err``."""
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Total shift (world, m) of placement ``idx`` beyond its base from the error ``err``,
+        within the limits, and the one the constraint asks before them."""
         cfg = self.config
         step = plan.placements[idx]
         gid = plan.first_index + idx
@@ -174,7 +197,7 @@ class StepAdjuster:
         band = np.array([cfg.ankle_x, cfg.ankle_y]) * (1.0 - s)
         excess = e_st - np.clip(e_st, -band, band)
         delta = r_st @ (cfg.gain * excess / s)
-        total = current + delta
+        total = wanted = current + delta
         # limits in the moved footstep's heading frame, relative to its base
         r = _rot(step.yaw)
         fwd, lat = r.T @ total
@@ -196,7 +219,7 @@ class StepAdjuster:
         if out_sign * rel[1] < need:
             rel[1] = out_sign * need
             total = r_s @ rel + stance.xy - base
-        return total
+        return total, wanted
 
     def _apply(
         self,
@@ -259,8 +282,57 @@ class StepAdjuster:
         # the error w.r.t. the nominal ZMP: the plan's own offset on the sole counts as used
         offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
         err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
-        total = self._solve(plan, idx, t, err, s, stance.yaw)
-        return self._apply(planner, idx, total, t, com, com_vel)
+        total, wanted = self._solve(plan, idx, t, err, s, stance.yaw)
+        retimed = False
+        if self.config.step_timing and _beyond(wanted, total, self.config.deadband):
+            xi = com + com_vel / self.gait.omega
+            p_st = self._zmp_point(stance.x, stance.y, stance.yaw)
+            nominal = ref.dcm - offset * (1.0 - s) - p_st
+            t_new = self._earlier_landing(plan, idx, t, xi - p_st, nominal, s, stance.yaw)
+            if t_new is not None:
+                planner.land_earlier(idx, t_new, t)
+                planner.replan(t, com, com_vel)
+                self.n_retimes += 1
+                retimed = True
+                plan = planner.plan
+                ref = plan.reference(t)
+                s = self._sensitivity(t, t_new)
+                offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
+                err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
+                total, _ = self._solve(plan, idx, t, err, s, stance.yaw)
+        return self._apply(planner, idx, total, t, com, com_vel) or retimed
+
+    def _earlier_landing(
+        self,
+        plan,
+        idx: int,
+        t: float,
+        xi: NDArray[np.float64],
+        nominal: NDArray[np.float64],
+        s0: float,
+        stance_yaw: float,
+    ) -> float | None:
+        """The latest landing of the swinging placement ``idx`` sooner than planned whose step
+        fits the limits, else the earliest allowed; None if none is sooner by a grid step.
+
+        ``xi`` is the measured DCM and ``nominal`` the nominal plan's ``x_u*(t)``, both from the
+        stance ZMP point. While the stance foot holds the nominal ZMP, ``x_u*(t)`` of any later
+        ZMP is ``e^{−ω(t_land − t)}`` times its value at the landing, and so is ``s``: landing
+        sooner with the future unchanged (only earlier), the nominal term is ``nominal · s'/s0``
+        and the error ``E' = xi − nominal · s'/s0`` (eq. 16 and 23)."""
+        cfg = self.config
+        t_land = plan.t_land[idx]
+        earliest = max(t + cfg.min_time_to_land, plan.t_lift[idx] + cfg.min_single_support)
+        candidate = t_land - cfg.timing_resolution
+        best = None
+        while candidate >= earliest - 1e-9:
+            s = self._sensitivity(t, candidate)
+            total, wanted = self._solve(plan, idx, t, xi - nominal * (s / s0), s, stance_yaw)
+            best = candidate
+            if not _beyond(wanted, total, cfg.deadband):
+                break
+            candidate -= cfg.timing_resolution
+        return best
 
     def shift_for(
         self, planner: GaitPlanner, t: float, com: NDArray[np.float64], com_vel: NDArray[np.float64]
@@ -274,7 +346,7 @@ class StepAdjuster:
         s = self._sensitivity(t, plan.t_land[idx])
         err = com + com_vel / self.gait.omega - ref.dcm
         stance = plan.placements[idx - 1]
-        total = self._solve(plan, idx, t, err, s, stance.yaw)
+        total, _ = self._solve(plan, idx, t, err, s, stance.yaw)
         gid = plan.first_index + idx
         change = self._base.get(gid, plan.placements[idx].xy) + total - plan.placements[idx].xy
         if float(np.hypot(*change)) < max(self.config.deadband, 1e-9):

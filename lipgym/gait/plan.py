@@ -420,6 +420,39 @@ class GaitPlanner:
         self.replan(t)
         return True
 
+    def land_earlier(self, index: int, t_land: float, t: float) -> None:
+        """Land the swinging placement ``index`` at ``t_land`` (s), sooner than planned.
+
+        Its swing is re-timed from its state at ``t`` (:meth:`SwingTrajectory.retime`); every
+        later lift-off and landing comes as much sooner (the same single and double supports).
+        Call :meth:`replan` after.
+        """
+        if not 2 <= index < len(self._placements):
+            raise ValueError(f"index must be in [2, {len(self._placements)}), got {index}")
+        sw = self._swings[index]
+        if sw is None or not self._t_lift[index] <= t < self._t_land[index]:
+            raise ValueError(f"placement {index} is not in the air at t = {t}")
+        if not t < t_land <= self._t_land[index]:
+            raise ValueError(
+                f"t_land must be in ({t}, {self._t_land[index]}] (now, planned], got {t_land}"
+            )
+        shift = t_land - self._t_land[index]
+        self._swings[index] = sw.retime(t, t_land)
+        self._t_land[index] = float(t_land)
+        for j in range(index + 1, len(self._placements)):
+            self._t_lift[j] += shift
+            self._t_land[j] += shift
+            sw_j = self._swings[j]
+            if sw_j is not None:
+                self._swings[j] = SwingTrajectory.between(
+                    self._placements[j - 2].pose,
+                    self._placements[j].pose,
+                    self._t_lift[j],
+                    self._t_land[j],
+                    sw_j.height,
+                    sw_j.depth,
+                )
+
     def shift_footstep(self, index: int, dx: float, dy: float, t: float) -> None:
         """Move placement ``index`` (position in the current list) by (dx, dy) (m) at time ``t``.
 

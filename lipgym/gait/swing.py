@@ -4,7 +4,9 @@ Horizontal position and yaw follow a quintic between boundary states (position, 
 acceleration) at lift-off and touch-down, so a swing can be re-targeted mid-air from its current
 state without a jump. Height follows ``z(u) = 64 H u³ (1 − u)³ − d u³(10 − 15u + 6u²)``,
 ``u = (t − t_lift)/T``: apex ``H`` at mid-swing, zero velocity and acceleration at both ends, and
-an optional touch-down depth ``d`` below the ground.
+an optional touch-down depth ``d`` below the ground. A swing re-timed in the air
+(:meth:`SwingTrajectory.retime`, a landing moved earlier) follows quintics in all four from its
+state at that instant to rest at the target, ``d`` below the ground, at the new landing time.
 """
 
 from __future__ import annotations
@@ -56,6 +58,8 @@ class SwingTrajectory:
         height: apex height (m) above ground.
         depth: touch-down depth below the ground (m).
         t_z0: start of the vertical profile (s), the original lift-off time.
+        z_quintic: (6,) quintic of the height in time ``t − t_z0`` once re-timed (else None:
+            the apex profile above).
     """
 
     t_lift: float
@@ -64,6 +68,7 @@ class SwingTrajectory:
     height: float
     depth: float
     t_z0: float
+    z_quintic: NDArray[np.float64] | None = None
     _rows: list | None = field(default=None, repr=False, compare=False)
 
     @classmethod
@@ -87,7 +92,37 @@ class SwingTrajectory:
             raise ValueError(f"t must be in [{self.t_lift}, {self.t_land}), got {t}")
         p, v, a = _poly(self.xy_yaw, t - self.t_lift)
         c = quintic_coeffs(p, v, a, target, self.t_land - t)
-        return SwingTrajectory(float(t), self.t_land, c, self.height, self.depth, self.t_z0)
+        return SwingTrajectory(
+            float(t), self.t_land, c, self.height, self.depth, self.t_z0, self.z_quintic
+        )
+
+    def retime(self, t: float, t_land: float, target: ArrayLike | None = None) -> SwingTrajectory:
+        """The swing from its state at ``t`` landing at ``t_land`` instead (at ``target``, default
+        the same landing); C² at ``t`` in x, y, yaw and height, at rest at touch-down."""
+        if not self.t_lift <= t < self.t_land:
+            raise ValueError(f"t must be in [{self.t_lift}, {self.t_land}), got {t}")
+        if not t < t_land:
+            raise ValueError(f"t_land must be > t = {t}, got {t_land}")
+        p, v, a = _poly(self.xy_yaw, t - self.t_lift)
+        goal = self.target if target is None else np.asarray(target, dtype=float)
+        c = quintic_coeffs(p, v, a, goal, t_land - t)
+        z, zd, zdd = self._height(t)
+        zc = quintic_coeffs([z], [zd], [zdd], [-self.depth], t_land - t)[:, 0]
+        return SwingTrajectory(float(t), float(t_land), c, self.height, self.depth, float(t), zc)
+
+    def _height(self, t: float) -> tuple[float, float, float]:
+        """Height (m) and its first two time derivatives at ``t`` inside the swing."""
+        if self.z_quintic is not None:
+            p, v, a = _poly(self.z_quintic[:, None], t - self.t_z0)
+            return float(p[0]), float(v[0]), float(a[0])
+        T = self.t_land - self.t_z0
+        u = (t - self.t_z0) / T
+        s, ds = u * (1.0 - u), 1.0 - 2.0 * u
+        H, d = self.height, self.depth
+        z = 64.0 * H * s**3 - d * u**3 * (10 - 15 * u + 6 * u**2)
+        zu = 64.0 * H * 3 * s**2 * ds - d * 30 * u**2 * (1 - u) ** 2
+        zuu = 64.0 * H * (6 * s * ds**2 - 6 * s**2) - d * 60 * u * (1 - u) * (1 - 2 * u)
+        return z, zu / T, zuu / T**2
 
     @property
     def target(self) -> NDArray[np.float64]:
@@ -113,6 +148,10 @@ class SwingTrajectory:
             p = p * tau + c[0]
             pos[3 if k == 2 else k] = p
             vel[3 if k == 2 else k] = v if inside else 0.0
+        if self.z_quintic is not None:
+            z, zd, _ = self._height(tc)
+            pos[2], vel[2] = z, (zd if inside else 0.0)
+            return np.array(pos), np.array(vel)
         T = self.t_land - self.t_z0
         u = (tc - self.t_z0) / T
         s = u * (1.0 - u)
