@@ -170,6 +170,20 @@ def test_land_earlier_moves_every_later_step_as_much_sooner():
     assert ref.contact.all() and ref.phase == "double"
     refs = list(walk(gp, 6.0, t_start=t))
     assert refs[-1].com_pos[0] > refs[0].com_pos[0] + 0.5
+    # a shorter double support after it: the next lift-off comes that much sooner again
+    gp3 = planner()
+    list(walk(gp3, t))
+    gp3.land_earlier(k, t + 0.1, t, double_support=0.05)
+    plan3 = gp3.replan(t)
+    assert plan3.transfers[k] == 0.05
+    assert plan3.t_lift[k + 1] == pytest.approx(t + 0.15)
+    np.testing.assert_allclose(
+        np.array(plan3.t_land[k + 1 :]), np.array(land[k + 1 :]) + shift - 0.15, atol=1e-12
+    )
+    assert plan3.reference(t + 0.12).phase == "double"
+    assert plan3.reference(t + 0.16).phase == "single"
+    with pytest.raises(ValueError, match="double_support must be in"):
+        gp3.land_earlier(k + 1, t + 0.3, t + 0.2, double_support=0.5)
     with pytest.raises(ValueError, match="not in the air"):
         gp.land_earlier(len(gp.plan.placements) - 1, 6.1, 6.0)
     gp2 = planner()

@@ -89,6 +89,8 @@ class StepAdjustConfig:
         min_time_to_land: earliest landing after now (s) that ``step_timing`` may ask.
         min_single_support: shortest single support (s) from lift-off that it may leave.
         timing_resolution: the landing times it tries are this far apart (s).
+        recovery_double_support: with ``step_timing``, the double support after a landing it
+            moves sooner lasts this long (s; 0: as planned, at most as planned).
     """
 
     enabled: bool = False
@@ -107,6 +109,7 @@ class StepAdjustConfig:
     min_time_to_land: float = 0.15
     min_single_support: float = 0.3
     timing_resolution: float = 0.02
+    recovery_double_support: float = 0.0
 
     def __post_init__(self) -> None:
         for name in (
@@ -121,6 +124,7 @@ class StepAdjustConfig:
             "max_inward",
             "min_time_to_land",
             "min_single_support",
+            "recovery_double_support",
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -165,10 +169,12 @@ class StepAdjuster:
         self._base: dict[int, NDArray[np.float64]] = {}
 
     # ------------------------------------------------------------------ the constraint
-    def _sensitivity(self, t: float, t_land: float) -> float:
-        """``s = x_u*(t; U)`` of the held unit step of the double support after ``t_land``."""
+    def _sensitivity(self, t: float, t_land: float, transfer: float | None = None) -> float:
+        """``s = x_u*(t; U)`` of the held unit step of the double support after ``t_land``
+        (lasting ``transfer`` s, default the gait's)."""
         gait = self.gait
-        u = basis_step(t_land, gait.double_support, t0=t, kind=gait.transfer)
+        ds = gait.double_support if transfer is None else transfer
+        u = basis_step(t_land, ds, t0=t, kind=gait.transfer)
         return float(boundedness_constraint(u, gait.omega))
 
     def _zmp_point(self, x: float, y: float, yaw: float) -> NDArray[np.float64]:
@@ -278,7 +284,7 @@ class StepAdjuster:
             return False
         ref = plan.reference(t)
         stance = plan.placements[idx - 1]
-        s = self._sensitivity(t, t_land)
+        s = self._sensitivity(t, t_land, plan.transfers[idx])
         # the error w.r.t. the nominal ZMP: the plan's own offset on the sole counts as used
         offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
         err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
@@ -290,13 +296,14 @@ class StepAdjuster:
             nominal = ref.dcm - offset * (1.0 - s) - p_st
             t_new = self._earlier_landing(plan, idx, t, xi - p_st, nominal, s, stance.yaw)
             if t_new is not None:
-                planner.land_earlier(idx, t_new, t)
+                ds = self.config.recovery_double_support or None
+                planner.land_earlier(idx, t_new, t, ds)
                 planner.replan(t, com, com_vel)
                 self.n_retimes += 1
                 retimed = True
                 plan = planner.plan
                 ref = plan.reference(t)
-                s = self._sensitivity(t, t_new)
+                s = self._sensitivity(t, t_new, plan.transfers[idx])
                 offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
                 err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
                 total, _ = self._solve(plan, idx, t, err, s, stance.yaw)
@@ -319,14 +326,16 @@ class StepAdjuster:
         stance ZMP point. While the stance foot holds the nominal ZMP, ``x_u*(t)`` of any later
         ZMP is ``e^{−ω(t_land − t)}`` times its value at the landing, and so is ``s``: landing
         sooner with the future unchanged (only earlier), the nominal term is ``nominal · s'/s0``
-        and the error ``E' = xi − nominal · s'/s0`` (eq. 16 and 23)."""
+        and the error ``E' = xi − nominal · s'/s0`` (eq. 16 and 23). The landings are tried
+        with the planned double support after them (a shorter ``recovery_double_support`` is
+        applied after the choice; the step is then solved again with it)."""
         cfg = self.config
         t_land = plan.t_land[idx]
         earliest = max(t + cfg.min_time_to_land, plan.t_lift[idx] + cfg.min_single_support)
         candidate = t_land - cfg.timing_resolution
         best = None
         while candidate >= earliest - 1e-9:
-            s = self._sensitivity(t, candidate)
+            s = self._sensitivity(t, candidate, plan.transfers[idx])
             total, wanted = self._solve(plan, idx, t, xi - nominal * (s / s0), s, stance_yaw)
             best = candidate
             if not _beyond(wanted, total, cfg.deadband):
@@ -343,7 +352,7 @@ class StepAdjuster:
         if idx is None or idx >= len(plan.placements) - 1:
             return None  # stopping: leave it to the stabilizer
         ref = plan.reference(t)
-        s = self._sensitivity(t, plan.t_land[idx])
+        s = self._sensitivity(t, plan.t_land[idx], plan.transfers[idx])
         err = com + com_vel / self.gait.omega - ref.dcm
         stance = plan.placements[idx - 1]
         total, _ = self._solve(plan, idx, t, err, s, stance.yaw)

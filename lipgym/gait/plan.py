@@ -91,7 +91,9 @@ class WalkingPlan:
         swings: per placement (``None`` for the standing feet).
         transfer_end: end of the final transfer (s): standing after it.
         start_end, start_duration: end and duration of the start from standing (s).
-        double_support: double-support duration (s).
+        double_support: nominal double-support duration (s).
+        transfers: per placement, the double support after its landing (s): ``double_support``
+            unless :meth:`GaitPlanner.land_earlier` shortened it.
         correction: δ per axis (m) of the boundedness correction at ``t_start``.
         first_index: global index of ``placements[0]``.
     """
@@ -107,6 +109,7 @@ class WalkingPlan:
     start_end: float
     start_duration: float
     double_support: float
+    transfers: tuple[float, ...] = ()
     correction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
     first_index: int = 0
 
@@ -163,7 +166,8 @@ class WalkingPlan:
             else:
                 t_land = self.t_land[k]
                 last = k == len(self.placements) - 1
-                end = self.transfer_end if last else t_land + self.double_support
+                ds = self.transfers[k] if self.transfers else self.double_support
+                end = self.transfer_end if last else t_land + ds
                 progress = (t - t_land) / (end - t_land)
         yaw = math.atan2(
             math.sin(feet[0, 3]) + math.sin(feet[1, 3]), math.cos(feet[0, 3]) + math.cos(feet[1, 3])
@@ -232,6 +236,7 @@ class GaitPlanner:
         self._t_lift: list[float] = [-math.inf, -math.inf]
         self._t_land: list[float] = [-math.inf, -math.inf]
         self._swings: list[SwingTrajectory | None] = [None, None]
+        self._transfers: list[float] = [config.double_support, config.double_support]
         self._first_index = 0
         self._z_init = np.asarray(com_pos, dtype=float)[:2].copy()
         self._extend(self.t0)
@@ -243,7 +248,7 @@ class GaitPlanner:
         """Lift-off time of placement ``k`` (≥ 2) from the landing of ``k − 1``."""
         if k == 2 or self._t_land[k - 1] == -math.inf:
             return self._start_end
-        return self._t_land[k - 1] + self.config.double_support
+        return self._t_land[k - 1] + self._transfers[k - 1]
 
     def _append(self, step: Footstep) -> None:
         k = len(self._placements)
@@ -254,6 +259,7 @@ class GaitPlanner:
         self._placements.append(step)
         self._t_lift.append(t_lift)
         self._t_land.append(t_land)
+        self._transfers.append(c.double_support)
         self._swings.append(
             SwingTrajectory.between(
                 start.pose, step.pose, t_lift, t_land, c.swing_height, c.touchdown_depth
@@ -262,6 +268,7 @@ class GaitPlanner:
 
     def _truncate(self, k: int) -> None:
         del self._placements[k:], self._t_lift[k:], self._t_land[k:], self._swings[k:]
+        del self._transfers[k:]
 
     def _current_step(self, t: float) -> int:
         return bisect.bisect_right(self._t_lift, t) - 1
@@ -288,7 +295,7 @@ class GaitPlanner:
             # keep an even count so placements[0] stays the same side as before the drop
             drop -= drop % 2
             del self._placements[:drop], self._t_lift[:drop], self._t_land[:drop]
-            del self._swings[:drop]
+            del self._swings[:drop], self._transfers[:drop]
             self._first_index += drop
 
     # ------------------------------------------------------------------ ZMP and CoM
@@ -305,13 +312,13 @@ class GaitPlanner:
             starts, durations, t_begin = [self.t0], [c.start_duration], self.t0
         else:  # p_0 landed before p_1: the transfer after p_1's landing
             levels = [self._zmp_point(pl[0])]
-            starts, durations, t_begin = [t_land[1]], [c.double_support], t_land[1]
+            starts, durations, t_begin = [t_land[1]], [self._transfers[1]], t_land[1]
         n = len(pl)
         for k in range(1, n - 1):
             levels.append(self._zmp_point(pl[k]))
             if k >= 2:
                 starts.append(t_land[k])
-                durations.append(c.double_support)
+                durations.append(self._transfers[k])
         levels.append(0.5 * (pl[-1].xy + pl[-2].xy))
         starts.append(t_land[-1])
         durations.append(c.stop_duration)
@@ -362,6 +369,7 @@ class GaitPlanner:
             start_end=self._start_end,
             start_duration=c.start_duration,
             double_support=c.double_support,
+            transfers=tuple(self._transfers),
             correction=corr,
             first_index=self._first_index,
         )
@@ -420,11 +428,14 @@ class GaitPlanner:
         self.replan(t)
         return True
 
-    def land_earlier(self, index: int, t_land: float, t: float) -> None:
+    def land_earlier(
+        self, index: int, t_land: float, t: float, double_support: float | None = None
+    ) -> None:
         """Land the swinging placement ``index`` at ``t_land`` (s), sooner than planned.
 
-        Its swing is re-timed from its state at ``t`` (:meth:`SwingTrajectory.retime`); every
-        later lift-off and landing comes as much sooner (the same single and double supports).
+        Its swing is re-timed from its state at ``t`` (:meth:`SwingTrajectory.retime`), and the
+        double support after it lasts ``double_support`` (s; default: as planned); every later
+        lift-off and landing comes as much sooner (the same single and double supports).
         Call :meth:`replan` after.
         """
         if not 2 <= index < len(self._placements):
@@ -436,9 +447,15 @@ class GaitPlanner:
             raise ValueError(
                 f"t_land must be in ({t}, {self._t_land[index]}] (now, planned], got {t_land}"
             )
-        shift = t_land - self._t_land[index]
+        ds = self._transfers[index] if double_support is None else float(double_support)
+        if not (math.isfinite(ds) and 0.0 < ds <= self._transfers[index]):
+            raise ValueError(
+                f"double_support must be in (0, {self._transfers[index]}] s, got {double_support}"
+            )
+        shift = t_land + ds - (self._t_land[index] + self._transfers[index])
         self._swings[index] = sw.retime(t, t_land)
         self._t_land[index] = float(t_land)
+        self._transfers[index] = ds
         for j in range(index + 1, len(self._placements)):
             self._t_lift[j] += shift
             self._t_land[j] += shift
