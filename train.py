@@ -346,13 +346,14 @@ def main(argv: list[str] | None = None) -> Path:
     # Installed after the workers forked, so they keep the default action.
     previous = signal.signal(signal.SIGTERM, _raise_interrupt)
     try:
-        model.learn(
-            total_timesteps=remaining,
-            callback=callbacks,
-            reset_num_timesteps=resume_from is None,
-            progress_bar=not args.no_progress,
-            tb_log_name="run",
-        )
+        if remaining > 0:  # 0 steps: the model as loaded (no reset updates VecNormalize)
+            model.learn(
+                total_timesteps=remaining,
+                callback=callbacks,
+                reset_num_timesteps=resume_from is None,
+                progress_bar=not args.no_progress,
+                tb_log_name="run",
+            )
     except KeyboardInterrupt:
         interrupted = True
         print("interrupted: saving a final checkpoint")

@@ -374,11 +374,12 @@ def test_warm_start_hybrid_acts_as_its_joint_source(trained_run, tmp_path):
     with open(run / "final_model_vecnormalize.pkl", "rb") as f:
         dst_norm = pickle.load(f)
     omap = observation_index_map("joint", "hybrid")
-    # the copied statistics, plus the first reset's observations (VecNormalize trains on them)
-    assert dst_norm.obs_rms.count == src_norm.obs_rms.count + 2
-    np.testing.assert_allclose(dst_norm.obs_rms.var[omap], src_norm.obs_rms.var, rtol=0.01)
+    # the copied statistics, exactly (a 0-step run does not reset, so VecNormalize saw nothing)
+    assert dst_norm.obs_rms.count == src_norm.obs_rms.count
+    assert np.array_equal(dst_norm.obs_rms.mean[omap], src_norm.obs_rms.mean)
+    assert np.array_equal(dst_norm.obs_rms.var[omap], src_norm.obs_rms.var)
     new = np.setdiff1d(np.arange(dst.observation_space.shape[0]), omap)
-    assert len(new) == 4 and np.allclose(dst_norm.obs_rms.var[new], 1.0, rtol=0.01)
+    assert len(new) == 4 and np.all(dst_norm.obs_rms.var[new] == 1.0)
     assert np.array_equal(action_index_map("joint", "hybrid"), np.arange(12))
     env = gym.make(EVAL_ENV, action="hybrid")
     obs, _ = env.reset(seed=3)
