@@ -22,6 +22,9 @@ evaluate: $(STAMP)
 
 ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward
 results: $(STAMP)
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-step-adjust --suite all \
+		--episodes 20 --workers $(NPROC) --json docs/results/shipped_step_adjust.json \
+		--csv docs/results/shipped_step_adjust.csv --plot docs/figures/results/shipped-step-adjust
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo checkpoints/ablations/residual-300k \
 		--suite all --episodes 20 \
 		--workers $(NPROC) --json docs/results/eval.json --csv docs/results/eval.csv \
