@@ -55,6 +55,13 @@ results: $(STAMP)
 		--suite push,flat,speed,mismatch --episodes 20 --workers $(NPROC) \
 		--env-kwargs controller.step_adjust.enabled=true --json docs/results/joint_step_adjust.json \
 		--csv docs/results/joint_step_adjust.csv --plot docs/figures/results/joint-step-adjust
+	for t in "" "_sagittal"; do \
+		MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo --no-step-adjust-baseline \
+			--suite push --episodes 20 --workers $(NPROC) --env-kwargs \
+			controller.step_adjust.enabled=true controller.step_adjust.step_timing=true \
+			$$([ -n "$$t" ] && echo controller.step_adjust.timing_lateral=false) \
+			--json docs/results/step_timing$$t.json; \
+	done
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust --suite all \
 		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
 		--csv docs/results/residual_step_adjust.csv \

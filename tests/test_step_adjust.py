@@ -9,6 +9,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -159,6 +161,16 @@ def test_step_timing_lands_sooner_only_when_the_step_is_beyond_its_limits():
     earliest = max(t + cfg.min_time_to_land, plan.t_lift[k] + cfg.min_single_support)
     assert plan.t_land[k] == pytest.approx(earliest, abs=cfg.timing_resolution + 1e-9)
     assert plan.t_land[k] >= earliest - 1e-9
+    # a step cut across the heading only (far outward) moves the landing unless timing_lateral
+    for lateral, retimes in ((True, 1), (False, 0)):
+        gait, planner, t = _planner_in_swing(into=0.15)
+        adj = StepAdjuster(replace(cfg, timing_lateral=lateral), gait)
+        assert adj.update(planner, t, *_measured(gait, planner, t, [0.0, -1.0]))
+        assert adj.n_retimes == retimes
+    gait, planner, t = _planner_in_swing(into=0.15)
+    adj = StepAdjuster(replace(cfg, timing_lateral=False), gait)
+    assert adj.update(planner, t, *_measured(gait, planner, t, [1.0, 0.0]))
+    assert adj.n_retimes == 1  # along it: as before
     with pytest.raises(ValueError, match="timing_resolution"):
         StepAdjustConfig(timing_resolution=0.0)
     with pytest.raises(ValueError, match="min_time_to_land"):

@@ -91,6 +91,8 @@ class StepAdjustConfig:
         timing_resolution: the landing times it tries are this far apart (s).
         recovery_double_support: with ``step_timing``, the double support after a landing it
             moves sooner lasts this long (s; 0: as planned, at most as planned).
+        timing_lateral: a step cut across the stance foot's heading (outward, inward) also
+            moves the landing sooner; False: only a cut along it (forward, backward).
     """
 
     enabled: bool = False
@@ -110,6 +112,7 @@ class StepAdjustConfig:
     min_single_support: float = 0.3
     timing_resolution: float = 0.02
     recovery_double_support: float = 0.0
+    timing_lateral: bool = True
 
     def __post_init__(self) -> None:
         for name in (
@@ -134,9 +137,19 @@ class StepAdjustConfig:
             raise ValueError(f"timing_resolution must be finite and > 0, got {res}")
 
 
-def _beyond(wanted: NDArray[np.float64], total: NDArray[np.float64], tol: float) -> bool:
-    """Whether the limits cut the shift the constraint asks by more than ``tol`` (m)."""
-    return float(np.hypot(*(wanted - total))) > max(tol, 1e-9)
+def _beyond(
+    wanted: NDArray[np.float64],
+    total: NDArray[np.float64],
+    tol: float,
+    yaw: float = 0.0,
+    lateral: bool = True,
+) -> bool:
+    """Whether the limits cut the shift the constraint asks by more than ``tol`` (m); with
+    ``lateral`` False only the cut along the heading ``yaw`` counts."""
+    cut = wanted - total
+    if not lateral:
+        return abs(math.cos(yaw) * cut[0] + math.sin(yaw) * cut[1]) > max(tol, 1e-9)
+    return float(np.hypot(*cut)) > max(tol, 1e-9)
 
 
 def _rot(yaw: float) -> NDArray[np.float64]:
@@ -290,7 +303,8 @@ class StepAdjuster:
         err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
         total, wanted = self._solve(plan, idx, t, err, s, stance.yaw)
         retimed = False
-        if self.config.step_timing and _beyond(wanted, total, self.config.deadband):
+        cfg = self.config
+        if cfg.step_timing and _beyond(wanted, total, cfg.deadband, stance.yaw, cfg.timing_lateral):
             xi = com + com_vel / self.gait.omega
             p_st = self._zmp_point(stance.x, stance.y, stance.yaw)
             nominal = ref.dcm - offset * (1.0 - s) - p_st
@@ -338,7 +352,7 @@ class StepAdjuster:
             s = self._sensitivity(t, candidate, plan.transfers[idx])
             total, wanted = self._solve(plan, idx, t, xi - nominal * (s / s0), s, stance_yaw)
             best = candidate
-            if not _beyond(wanted, total, cfg.deadband):
+            if not _beyond(wanted, total, cfg.deadband, stance_yaw, cfg.timing_lateral):
                 break
             candidate -= cfg.timing_resolution
         return best
