@@ -21,6 +21,9 @@ evaluate: $(STAMP)
 		--json results/eval.json --csv results/eval.csv --plot results
 
 ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward
+# the step adjustment with session 8's step timing along the heading (docs/walking.md)
+TIMING := controller.step_adjust.enabled=true controller.step_adjust.step_timing=true \
+	controller.step_adjust.timing_lateral=false
 results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-step-adjust --suite all \
 		--episodes 20 --workers $(NPROC) --json docs/results/shipped_step_adjust.json \
@@ -62,6 +65,15 @@ results: $(STAMP)
 			$$([ -n "$$t" ] && echo controller.step_adjust.timing_lateral=false) \
 			--json docs/results/step_timing$$t.json; \
 	done
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust \
+		checkpoints/ablations/hybrid-warm --no-step-adjust-baseline --suite push --episodes 20 \
+		--workers $(NPROC) --env-kwargs $(TIMING) --json docs/results/step_timing_ablations.json
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-vel checkpoints/ablations/hybrid \
+		--no-step-adjust-baseline --suite push --episodes 20 --workers $(NPROC) \
+		--env-kwargs $(TIMING) --json docs/results/step_timing_hybrids.json
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-warm --no-step-adjust-baseline \
+		--suite flat,speed,mismatch,rough --episodes 20 --workers $(NPROC) \
+		--env-kwargs $(TIMING) --json docs/results/step_timing_hybrid_warm_walk.json
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust --suite all \
 		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
 		--csv docs/results/residual_step_adjust.csv \
