@@ -171,6 +171,8 @@ def test_step_timing_lands_sooner_only_when_the_step_is_beyond_its_limits():
     adj = StepAdjuster(replace(cfg, timing_lateral=False), gait)
     assert adj.update(planner, t, *_measured(gait, planner, t, [1.0, 0.0]))
     assert adj.n_retimes == 1  # along it: as before
+    with pytest.raises(ValueError, match="recovery_double_support must be in"):
+        StepAdjuster(StepAdjustConfig(recovery_double_support=0.5), GaitConfig())
     with pytest.raises(ValueError, match="timing_resolution"):
         StepAdjustConfig(timing_resolution=0.0)
     with pytest.raises(ValueError, match="min_time_to_land"):

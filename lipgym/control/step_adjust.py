@@ -49,6 +49,15 @@ unpushed, ``ankle_x`` 0.02 re-targeted ~45 times per pushed walk and survived fe
 survived more pushes; ``max_forward`` 0.25 fell more (steps beyond ~0.35 m are not executed well).
 No better: ``min_swing_left`` 0.2 s, a penalty on low-leverage (small ``s``) steps, or leaving
 the clipped remainder to the stabilizer's feedback instead of the plan.
+
+Step timing (``step_timing``, off). Where the limits cut the step, a sooner landing gives more
+leverage: ``s`` grows as ``e^{−ω(t_land − t)}`` shrinks, and so does the nominal plan's own
+``x_u*(t) − p`` (``p`` the stance ZMP point) while the stance foot holds the nominal ZMP, so for a
+landing ``t'`` the error is ``E' = ξ − p − (x_u*_nom(t) − p) s'/s``. The adjuster lands the
+swinging foot at the latest time on a grid whose step fits (:meth:`GaitPlanner.land_earlier`),
+else at the earliest allowed. On the push suite, with ``timing_lateral=False`` (only a cut along
+the heading counts), it raised the forward push at 50 % survival 10.7 → 12.9 N·s; on lateral
+cuts too it lost the rightward pushes (docs/walking.md).
 """
 
 from __future__ import annotations
@@ -168,6 +177,11 @@ class StepAdjuster:
     """
 
     def __init__(self, config: StepAdjustConfig, gait: GaitConfig) -> None:
+        if config.recovery_double_support > gait.double_support:
+            raise ValueError(
+                f"recovery_double_support must be in [0, {gait.double_support}] s (the gait's "
+                f"double support), got {config.recovery_double_support}"
+            )
         self.config = config
         self.gait = gait
         self.reset()
