@@ -15,9 +15,11 @@ evaluated if there is one, else only plan-only; with no arguments at all, on eve
 episodes per scenario (and per push level), one worker per CPU. Each checkpoint acts through the
 control interface it was trained with (``agents.evaluation.INTERFACE_FIELDS`` of its training
 config: ``prior``, ``action`` and their scales) and on the controller it was trained on top of
-(``PRIOR_FIELDS``: the online step adjustment on or off), unless ``--env-kwargs`` sets them. When
-a checkpoint acts on top of the step adjustment, a second baseline ``plan-only+step-adjust`` (the
-same controller, zero residual) runs beside ``plan-only`` (the controller as registered), so the
+(``PRIOR_FIELDS``: the online step adjustment on or off, and its settings away from their
+defaults, e.g. its step timing), unless ``--env-kwargs`` sets them. When a checkpoint acts on top
+of the step adjustment, a second baseline ``plan-only+step-adjust`` (the same controller, zero
+residual; its name lists the settings beyond ``enabled``, one such baseline per distinct setting)
+runs beside ``plan-only`` (the controller as registered), so the
 table shows both what the residual adds to its own controller and what it gives over the
 registered one (``--step-adjust-baseline`` / ``--no-step-adjust-baseline`` force it).
 

@@ -61,6 +61,7 @@ from agents.scenarios import (
     build_suite,
     episode_seed,
 )
+from lipgym.control import StepAdjustConfig
 from lipgym.envs import make_config
 from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig
 from lipgym.walk import path_length
@@ -245,8 +246,15 @@ INTERFACE_FIELDS = (
 STEP_ADJUST = "controller.step_adjust.enabled"
 
 #: the controller options that are part of a checkpoint's prior (dotted paths into the env
-#: config): the residual was trained on top of the controller with these settings
-PRIOR_FIELDS = (STEP_ADJUST,)
+#: config): the residual was trained on top of the controller with these settings (the step
+#: adjustment's, e.g. its step timing; only those away from their defaults are carried, but
+#: ``enabled`` always)
+_STEP_ADJUST_PREFIX = "controller.step_adjust."
+PRIOR_FIELDS = tuple(_STEP_ADJUST_PREFIX + f.name for f in dataclasses.fields(StepAdjustConfig))
+_PRIOR_DEFAULTS = {
+    _STEP_ADJUST_PREFIX + f.name: getattr(StepAdjustConfig(), f.name)
+    for f in dataclasses.fields(StepAdjustConfig)
+}
 
 
 def _at_path(config: dict[str, Any], path: str) -> tuple[bool, Any]:
@@ -265,7 +273,7 @@ def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
     out = {k: cfg[k] for k in INTERFACE_FIELDS if k in cfg}
     for path in PRIOR_FIELDS:
         found, value = _at_path(cfg, path)
-        if found:
+        if found and (path == STEP_ADJUST or value != _PRIOR_DEFAULTS[path]):
             out[path] = value
     return out
 
@@ -286,7 +294,30 @@ def baseline_agents(
     adjustment and ``shared`` does not turn it on for every agent anyway."""
     if step_adjust is None:
         step_adjust = any(map(uses_step_adjust, interfaces)) and not uses_step_adjust(shared or {})
-    return [PLAN_ONLY, PLAN_ONLY_STEP_ADJUST] if step_adjust else [PLAN_ONLY]
+    if not step_adjust:
+        return [PLAN_ONLY]
+    # one baseline per distinct step-adjust setting the checkpoints act on (named by what it
+    # changes beyond `enabled`), the plain one if none does
+    settings: list[dict[str, Any]] = []
+    for interface in filter(uses_step_adjust, interfaces):
+        mine = {k: v for k, v in interface.items() if k.startswith(_STEP_ADJUST_PREFIX)}
+        if mine not in settings:
+            settings.append(mine)
+    specs = []
+    for mine in settings or [{STEP_ADJUST: True}]:
+        n = len(_STEP_ADJUST_PREFIX)
+        extra = {k[n:]: v for k, v in mine.items() if k != STEP_ADJUST}
+        if not extra:
+            specs.append(PLAN_ONLY_STEP_ADJUST)
+            continue
+        label = ",".join(f"{k}={v}" for k, v in extra.items())
+        specs.append(
+            AgentSpec(
+                f"{PLAN_ONLY_STEP_ADJUST.name}({label})",
+                env_config={"controller": {"step_adjust": {**extra, "enabled": True}}},
+            )
+        )
+    return [PLAN_ONLY, *specs]
 
 
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:

@@ -158,6 +158,35 @@ def test_checkpoint_on_the_step_adjustment_gets_its_controller_and_baseline(trai
     assert report["agents"][0]["interface"] == {}
 
 
+def test_checkpoint_on_the_step_timing_gets_it_and_its_baseline(trained_run, tmp_path):
+    """Every step-adjust setting a checkpoint trained with is part of its prior, and of the
+    baseline beside it; settings at their defaults are not carried."""
+    run = _copy(trained_run, tmp_path / "st")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    sa = cfg["env_config"]["controller"]["step_adjust"]
+    sa.update(enabled=True, step_timing=True, timing_lateral=False)
+    cfg_path.write_text(json.dumps(cfg))
+    report = evaluate.evaluate([run], suite="flat", episodes=1, max_episode_steps=20)
+    names = [a["name"] for a in report["agents"]]
+    base = "plan-only+step-adjust(step_timing=True,timing_lateral=False)"
+    assert names == ["plan-only", base, "st/final_model"]
+    want = {
+        "controller.step_adjust.enabled": True,
+        "controller.step_adjust.step_timing": True,
+        "controller.step_adjust.timing_lateral": False,
+    }
+    assert report["agents"][1]["interface"] == want
+    assert {k: v for k, v in report["agents"][2]["interface"].items() if k in want} == want
+    assert report["config_mismatches"] == {"st/final_model": []}
+    sc = evaluate._STATE["scenarios"][0]
+    for agent, on in zip(evaluate._STATE["agents"], (False, True, True), strict=True):
+        env = make_env(EVAL_ENV, evaluate.episode_overrides(sc, None, 0, agent))
+        sa_cfg = env.unwrapped.config.controller.step_adjust
+        assert (sa_cfg.enabled, sa_cfg.step_timing, sa_cfg.timing_lateral) == (on, on, not on)
+        env.close()
+
+
 def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
     from agents.curves import load_run, plan_only_eval, plot_learning_curves
 
