@@ -303,9 +303,8 @@ def baseline_agents(
         mine = {k: v for k, v in interface.items() if k.startswith(_STEP_ADJUST_PREFIX)}
         if mine not in settings:
             settings.append(mine)
-    specs = []
+    specs, n = [], len(_STEP_ADJUST_PREFIX)
     for mine in settings or [{STEP_ADJUST: True}]:
-        n = len(_STEP_ADJUST_PREFIX)
         extra = {k[n:]: v for k, v in mine.items() if k != STEP_ADJUST}
         if not extra:
             specs.append(PLAN_ONLY_STEP_ADJUST)

@@ -179,6 +179,30 @@ def test_step_timing_lands_sooner_only_when_the_step_is_beyond_its_limits():
         StepAdjustConfig(min_time_to_land=-0.1)
 
 
+def test_step_timing_moves_the_swinging_foot_when_the_rebuild_drops_old_footsteps():
+    """The rebuild after a sooner landing may drop footsteps behind the stance foot (the plan
+    keeps a short history): the step is then solved and applied for the swinging foot still."""
+    gait = GaitConfig()
+    w = 0.5 * gait.step_width
+    planner = GaitPlanner(
+        gait, [0.0, w, 0.0], [0.0, -w, 0.0], [0.0, 0.0], [0.0, 0.0], command=Command(0.25)
+    )
+    k = 6  # no rebuild since the start: the history is still all there
+    t = planner.plan.t_lift[k] + 0.15
+    before = planner.plan.placements[k]
+    planned = planner.plan.t_land[k]
+    cfg = StepAdjustConfig(enabled=True, step_timing=True)
+    adj = StepAdjuster(cfg, gait)
+    assert adj.update(planner, t, *_measured(gait, planner, t, [1.0, 0.0]))
+    plan = planner.plan
+    assert plan.first_index > 0 and adj.n_retimes == 1  # footsteps were dropped
+    j = k - plan.first_index
+    assert plan.t_land[j] < planned
+    moved = plan.placements[j].xy - before.xy
+    assert moved[0] == pytest.approx(cfg.max_forward, abs=1e-9)
+    np.testing.assert_allclose(plan.swings[j].target[:2], plan.placements[j].xy, atol=1e-12)
+
+
 def test_disabled_does_nothing_and_validation():
     gait, planner, t = _planner_in_swing()
     adj = StepAdjuster(StepAdjustConfig(enabled=False), gait)

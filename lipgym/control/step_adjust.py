@@ -306,20 +306,15 @@ class StepAdjuster:
         idx = bisect.bisect_right(plan.t_lift, t) - 1
         if idx < 2 or idx >= len(plan.placements) - 1 or plan.swings[idx] is None:
             return False  # standing feet, or the stop step: leave it to the stabilizer
-        t_land = plan.t_land[idx]
-        if t_land - t < self.config.min_swing_left:
+        if plan.t_land[idx] - t < self.config.min_swing_left:
             return False
-        ref = plan.reference(t)
         stance = plan.placements[idx - 1]
-        s = self._sensitivity(t, t_land, plan.transfers[idx])
-        # the error w.r.t. the nominal ZMP: the plan's own offset on the sole counts as used
-        offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
-        err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
+        xi = com + com_vel / self.gait.omega
+        ref, s, offset, err = self._swing_error(plan, idx, t, xi)
         total, wanted = self._solve(plan, idx, t, err, s, stance.yaw)
         retimed = False
         cfg = self.config
         if cfg.step_timing and _beyond(wanted, total, cfg.deadband, stance.yaw, cfg.timing_lateral):
-            xi = com + com_vel / self.gait.omega
             p_st = self._zmp_point(stance.x, stance.y, stance.yaw)
             nominal = ref.dcm - offset * (1.0 - s) - p_st
             t_new = self._earlier_landing(plan, idx, t, xi - p_st, nominal, s, stance.yaw)
@@ -329,13 +324,21 @@ class StepAdjuster:
                 planner.replan(t, com, com_vel)
                 self.n_retimes += 1
                 retimed = True
-                plan = planner.plan
-                ref = plan.reference(t)
-                s = self._sensitivity(t, t_new, plan.transfers[idx])
-                offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
-                err = com + com_vel / self.gait.omega - ref.dcm + offset * (1.0 - s)
+                plan = planner.plan  # the rebuild may drop old footsteps: index anew
+                idx = bisect.bisect_right(plan.t_lift, t) - 1
+                _, s, _, err = self._swing_error(plan, idx, t, xi)
                 total, _ = self._solve(plan, idx, t, err, s, stance.yaw)
         return self._apply(planner, idx, total, t, com, com_vel) or retimed
+
+    def _swing_error(self, plan, idx: int, t: float, xi: NDArray[np.float64]):
+        """``(ref, s, offset, err)`` of the swinging placement ``idx`` at ``t``: the reference,
+        the leverage of its landing, the plan's ZMP offset on the stance sole and the error of
+        the measured DCM ``xi`` (eq. 23; that offset counts as used)."""
+        ref = plan.reference(t)
+        stance = plan.placements[idx - 1]
+        s = self._sensitivity(t, plan.t_land[idx], plan.transfers[idx])
+        offset = ref.zmp - self._zmp_point(stance.x, stance.y, stance.yaw)
+        return ref, s, offset, xi - ref.dcm + offset * (1.0 - s)
 
     def _earlier_landing(
         self,

@@ -109,7 +109,7 @@ class WalkingPlan:
     start_end: float
     start_duration: float
     double_support: float
-    transfers: tuple[float, ...] = ()
+    transfers: tuple[float, ...]
     correction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
     first_index: int = 0
 
@@ -166,8 +166,7 @@ class WalkingPlan:
             else:
                 t_land = self.t_land[k]
                 last = k == len(self.placements) - 1
-                ds = self.transfers[k] if self.transfers else self.double_support
-                end = self.transfer_end if last else t_land + ds
+                end = self.transfer_end if last else t_land + self.transfers[k]
                 progress = (t - t_land) / (end - t_land)
         yaw = math.atan2(
             math.sin(feet[0, 3]) + math.sin(feet[1, 3]), math.cos(feet[0, 3]) + math.cos(feet[1, 3])

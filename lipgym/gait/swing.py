@@ -148,16 +148,6 @@ class SwingTrajectory:
             p = p * tau + c[0]
             pos[3 if k == 2 else k] = p
             vel[3 if k == 2 else k] = v if inside else 0.0
-        if self.z_quintic is not None:
-            z, zd, _ = self._height(tc)
-            pos[2], vel[2] = z, (zd if inside else 0.0)
-            return np.array(pos), np.array(vel)
-        T = self.t_land - self.t_z0
-        u = (tc - self.t_z0) / T
-        s = u * (1.0 - u)
-        pos[2] = 64.0 * self.height * s**3 - self.depth * u**3 * (10 - 15 * u + 6 * u**2)
-        if inside:
-            vel[2] = (
-                64.0 * self.height * 3 * s**2 * (1 - 2 * u) - self.depth * 30 * u**2 * (1 - u) ** 2
-            ) / T
+        z, zd, _ = self._height(tc)
+        pos[2], vel[2] = z, (zd if inside else 0.0)
         return np.array(pos), np.array(vel)
