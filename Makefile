@@ -74,6 +74,12 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-warm --no-step-adjust-baseline \
 		--suite flat,speed,mismatch,rough --episodes 20 --workers $(NPROC) \
 		--env-kwargs $(TIMING) --json docs/results/step_timing_hybrid_warm_walk.json
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --suite all --episodes 20 \
+		--workers $(NPROC) --json docs/results/hybrid_timing.json \
+		--csv docs/results/hybrid_timing.csv --plot docs/figures/results/hybrid-timing
+	$(PY) -m agents.curves checkpoints/ablations/hybrid-timing \
+		--labels "hybrid on the step adjustment + timing, warm from the 300k joint" --plan-only \
+		--out docs/figures/results/hybrid-timing/learning_curve.png
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust --suite all \
 		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
 		--csv docs/results/residual_step_adjust.csv \
