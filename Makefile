@@ -77,6 +77,12 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --suite all --episodes 20 \
 		--workers $(NPROC) --json docs/results/hybrid_timing.json \
 		--csv docs/results/hybrid_timing.csv --plot docs/figures/results/hybrid-timing
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --no-step-adjust-baseline \
+		--suite push,flat,speed,mismatch --episodes 20 --workers $(NPROC) \
+		--json docs/results/hybrid_timing_steps_only.json --env-kwargs residual_scale=0.0
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --no-step-adjust-baseline \
+		--suite push --episodes 20 --workers $(NPROC) --json docs/results/hybrid_timing_joints_only.json \
+		--env-kwargs plan_step_scale=0.0 plan_zmp_scale=0.0
 	$(PY) -m agents.curves checkpoints/ablations/hybrid-timing \
 		--labels "hybrid on the step adjustment + timing, warm from the 300k joint" --plan-only \
 		--out docs/figures/results/hybrid-timing/learning_curve.png
