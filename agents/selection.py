@@ -22,12 +22,13 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from agents.compare import MISMATCH_MARGIN, PLAN_ONLY_NAME
+
 __all__ = ["Candidate", "clauses", "main", "push_ratios", "select"]
 
-BASELINE = "plan-only"
+BASELINE = PLAN_ONLY_NAME
 WALK_SCENARIOS = ("flat", "speed-0.1", "speed-0.2", "speed-0.3")
 VEL_TOLERANCE = 1.05  # velocity error at most this times plan-only's
-MISMATCH_MARGIN = 0.20  # survival at least plan-only's + this (capped at 1)
 PUSH_SCENARIOS = ("push-sagittal", "push-lateral")
 
 
@@ -77,7 +78,7 @@ def clauses(cand: dict[str, dict[str, Any]], base: dict[str, dict[str, Any]]) ->
     if not mismatch:
         raise KeyError("the rule needs the mismatch suite's scenarios")
     for sc in mismatch:
-        need = min(base[sc]["survival_rate"] + MISMATCH_MARGIN, 1.0)
+        need = min(base[sc]["survival_rate"] + MISMATCH_MARGIN, 1.0)  # the target, capped
         out[sc] = cand[sc]["survival_rate"] >= need - 1e-9
     return out
 
