@@ -3,7 +3,9 @@
 Targets (same scenarios and seeds for both agents):
 
 - push (``push-sagittal``, ``push-lateral``): the impulse at 50 % survival at least twice
-  plan-only's;
+  plan-only's; where one of the two lies outside the sweep, its bounds
+  (``push_impulse_50_bounds_Ns``) decide when they can (the agent's J50 above a 20 N·s sweep
+  against plan-only's 6.0 is met), else the row is undecided (None);
 - flat and speed (``flat``, ``speed-*``): survival and velocity tracking (stride velocity error
   RMS) no worse than plan-only's;
 - mismatch (``mismatch-*``): survival at least plan-only's + 20 percentage points;
@@ -12,16 +14,40 @@ Targets (same scenarios and seeds for both agents):
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from agents.plan_only import PlanOnlyAgent
-from agents.report import format_value
+from agents.report import format_result, format_value
 
-__all__ = ["markdown_comparison", "markdown_results", "vs_plan_only"]
+__all__ = ["j50_bounds", "markdown_comparison", "markdown_results", "vs_plan_only"]
 
 PLAN_ONLY_NAME = PlanOnlyAgent.name
 PUSH_RATIO = 2.0
 MISMATCH_MARGIN = 0.20
+
+
+def j50_bounds(result: dict[str, Any]) -> tuple[float, float] | None:
+    """``(lo, hi)`` of a result's J50 (N·s; ``hi`` may be ``inf``), None if unknown."""
+    j = result.get("push_impulse_50_Ns")
+    if j is not None:
+        return (j, j)
+    b = result.get("push_impulse_50_bounds_Ns")
+    if b is None:
+        return None
+    return (b[0], math.inf if b[1] is None else b[1])
+
+
+def _push_met(plan: dict[str, Any], agent: dict[str, Any]) -> bool | None:
+    """``J50_agent >= PUSH_RATIO * J50_plan`` where the bounds of the two decide it, else None."""
+    p, a = j50_bounds(plan), j50_bounds(agent)
+    if p is None or a is None:
+        return None
+    if a[0] >= PUSH_RATIO * p[1]:
+        return True
+    if a[1] < PUSH_RATIO * p[0]:
+        return False
+    return None
 
 
 def _rows_for(scenario: str, plan: dict[str, Any], agent: dict[str, Any]) -> list[dict]:
@@ -34,12 +60,12 @@ def _rows_for(scenario: str, plan: dict[str, Any], agent: dict[str, Any]) -> lis
             "value": agent.get(metric),
             "target": target,
             "met": met,
+            "plan_only_text": format_result(plan, metric),
+            "value_text": format_result(agent, metric),
         }
 
     if scenario.startswith("push-"):
-        p, a = plan.get("push_impulse_50_Ns"), agent.get("push_impulse_50_Ns")
-        met = None if p is None or a is None else a >= PUSH_RATIO * p
-        return [row("push_impulse_50_Ns", f">= {PUSH_RATIO:g}x plan-only", met)]
+        return [row("push_impulse_50_Ns", f">= {PUSH_RATIO:g}x plan-only", _push_met(plan, agent))]
     if scenario == "flat" or scenario.startswith("speed-"):
         out = [
             row(
@@ -77,8 +103,9 @@ def markdown_comparison(rows: list[dict[str, Any]]) -> str:
     for r in rows:
         met = {True: "yes", False: "**no**", None: "—"}[r["met"]]
         lines.append(
-            f"| {r['agent']} | {r['scenario']} | {r['metric']} | {format_value(r['plan_only'])} "
-            f"| {format_value(r['value'])} | {r['target']} | {met} |"
+            f"| {r['agent']} | {r['scenario']} | {r['metric']} "
+            f"| {r.get('plan_only_text', format_value(r['plan_only']))} "
+            f"| {r.get('value_text', format_value(r['value']))} | {r['target']} | {met} |"
         )
     return "\n".join(lines)
 
@@ -101,7 +128,7 @@ def markdown_results(report: dict[str, Any]) -> str:
     order = list(dict.fromkeys(r["scenario"] for r in report["results"]))
     for scenario in order:
         for r in (r for r in report["results"] if r["scenario"] == scenario):
-            cells = " | ".join(format_value(r.get(k)) for k, _ in cols)
+            cells = " | ".join(format_result(r, k) for k, _ in cols)
             lines.append(f"| {scenario} | {r['agent']} | {r['episodes']} | {cells} |")
     return "\n".join(lines)
 

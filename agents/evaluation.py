@@ -17,7 +17,10 @@ Per (agent, scenario) metrics (:func:`aggregate`):
 - ``com_rms_m`` / ``zmp_rms_m``: RMS of ``|com[:2] − com_ref|`` / ``|zmp − zmp_ref|`` (steps with
   a measured ZMP).
 - ``push_impulse_50_Ns``: impulse where survival falls to 50 %, linear between the last sweep
-  level with ≥ 50 % and the first with < 50 %; None outside push scenarios or outside the sweep.
+  level with ≥ 50 % and the first with < 50 %; None outside push scenarios or outside the sweep,
+  where ``push_impulse_50_bounds_Ns`` (``[lo, hi]``, ``hi`` None for unbounded) says which side:
+  ``[J_max, None]`` if survival never falls below 50 % in the sweep, ``[0, J_min]`` if it is
+  below from the first level on (``[J50, J50]`` otherwise).
   Both push directions of a sweep pool into it: where one direction survives every level up to
   ``J`` and the other none, the pooled survival is exactly 50 % up to ``J`` and the pooled J50 is
   ``J``; ``push_impulse_50_by_direction_Ns`` (``{direction: J50}``, same rule per direction) shows
@@ -87,6 +90,7 @@ __all__ = [
     "dotted",
     "episode_seed",
     "impulse_at_50",
+    "impulse_at_50_bounds",
     "interface_of",
     "load_agent_spec",
     "make_env",
@@ -440,6 +444,22 @@ def impulse_at_50(curve: list[dict[str, Any]]) -> float | None:
     return None
 
 
+def impulse_at_50_bounds(curve: list[dict[str, Any]]) -> tuple[float, float | None] | None:
+    """``(lo, hi)`` (N·s) bracketing the impulse at 50 % survival of :func:`impulse_at_50`'s
+    curve: ``(J50, J50)`` where it is interpolated, ``(J_max, None)`` (no upper bound) where
+    survival never falls below 50 % up to the last level ``J_max``, ``(0, J_min)`` where it is
+    below 50 % from the first level ``J_min`` on; None for an empty curve."""
+    if not curve:
+        return None
+    j50 = impulse_at_50(curve)
+    if j50 is not None:
+        return (j50, j50)
+    pts = sorted((c["impulse_Ns"], c["survival"]) for c in curve)
+    if pts[0][1] < 0.5:
+        return (0.0, float(pts[0][0]))
+    return (float(pts[-1][0]), None)
+
+
 def _rms(sq: float, n: int) -> float | None:
     return math.sqrt(sq / n) if n else None
 
@@ -490,6 +510,7 @@ def aggregate(episodes: list[dict[str, Any]], scenario: Scenario) -> dict[str, A
                 }
             )
         out["push_impulse_50_Ns"] = impulse_at_50(curve)
+        out["push_impulse_50_bounds_Ns"] = impulse_at_50_bounds(curve)
         out["push_impulse_50_by_direction_Ns"] = {
             label: impulse_at_50(
                 [

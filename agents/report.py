@@ -19,6 +19,18 @@ def format_value(v: Any, digits: int = 3) -> str:
     return str(v)
 
 
+def format_result(result: dict[str, Any], key: str) -> str:
+    """A result's cell: :func:`format_value`, except a J50 outside the push sweep, shown by its
+    bound (``> 20`` where survival never fell below 50 % up to 20 N·s, ``< 2`` where it was below
+    from the first level on)."""
+    v = result.get(key)
+    if key == "push_impulse_50_Ns" and v is None:
+        b = result.get("push_impulse_50_bounds_Ns")
+        if b is not None:
+            return f"> {b[0]:g}" if b[1] is None else f"< {b[1]:g}"
+    return format_value(v)
+
+
 def print_report(report: dict[str, Any], console=None) -> None:
     from rich.console import Console
     from rich.markup import escape
@@ -48,7 +60,7 @@ def print_report(report: dict[str, Any], console=None) -> None:
     for _, head in cols:
         table.add_column(head, justify="left" if head in ("agent", "scenario") else "right")
     for r in report["results"]:
-        table.add_row(*(escape(format_value(r.get(k))) for k, _ in cols))
+        table.add_row(*(escape(format_result(r, k)) for k, _ in cols))
     console.print(table)
     rows = report.get("vs_plan_only") or []
     if rows:
@@ -61,8 +73,8 @@ def print_report(report: dict[str, Any], console=None) -> None:
                 r["agent"],
                 r["scenario"],
                 r["metric"],
-                format_value(r["plan_only"]),
-                format_value(r["value"]),
+                r.get("plan_only_text", format_value(r["plan_only"])),
+                r.get("value_text", format_value(r["value"])),
             )
             vs.add_row(*(escape(c) for c in cells), escape(r["target"]), met)
         console.print(vs)

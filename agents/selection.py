@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from agents.compare import MISMATCH_MARGIN, PLAN_ONLY_NAME
+from agents.compare import MISMATCH_MARGIN, PLAN_ONLY_NAME, j50_bounds
 
 __all__ = ["Candidate", "clauses", "main", "push_ratios", "select"]
 
@@ -86,11 +86,14 @@ def clauses(cand: dict[str, dict[str, Any]], base: dict[str, dict[str, Any]]) ->
 def push_ratios(
     cand: dict[str, dict[str, Any]], base: dict[str, dict[str, Any]]
 ) -> tuple[float, float]:
-    """J50 ratios to the baseline, (sagittal, lateral); 0 where a J50 is missing."""
+    """J50 ratios to the baseline, (sagittal, lateral); a J50 above the sweep counts as its
+    lower bound (the sweep's last level), and the ratio is 0 where a J50 is below the sweep
+    or unknown."""
     out = []
     for sc in PUSH_SCENARIOS:
-        j, j0 = cand[sc]["push_impulse_50_Ns"], base[sc]["push_impulse_50_Ns"]
-        out.append(j / j0 if j and j0 else 0.0)
+        j, j0 = j50_bounds(cand[sc]), j50_bounds(base[sc])
+        ok = j is not None and j0 is not None and j[0] > 0 and j0[0] > 0 and j0[1] < float("inf")
+        out.append(j[0] / j0[1] if ok else 0.0)
     return out[0], out[1]
 
 

@@ -41,6 +41,17 @@ def test_targets_per_suite():
     assert rows[("mismatch-friction-0.4", "survival_rate")]["met"] is True
     assert rows[("rough", "survival_rate")]["met"] is None
     assert all(r["agent"] == "res" for r in rows.values())
+    # J50 outside the sweep: its bounds decide where they can
+    for bounds, met in (([20.0, None], True), ([10.0, None], None), ([0.0, 2.0], False)):
+        rep = {
+            "results": [
+                _r("plan-only", "push-lateral", push_impulse_50_Ns=6.0),
+                _r("res", "push-lateral", push_impulse_50_bounds_Ns=bounds),
+            ]
+        }
+        (row,) = vs_plan_only(rep)
+        assert row["met"] is met, bounds
+        assert row["value_text"] == (f"> {bounds[0]:g}" if bounds[1] is None else "< 2")
     md = markdown_comparison(list(rows.values()))
     assert md.count("\n") == len(rows) + 1 and "**no**" in md
 

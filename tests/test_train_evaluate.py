@@ -33,6 +33,7 @@ from agents.evaluation import (  # noqa: E402
     Scenario,
     config_as_json,
     impulse_at_50,
+    impulse_at_50_bounds,
     make_env,
 )
 from agents.hyperparams import load_hyperparams  # noqa: E402
@@ -353,6 +354,11 @@ def test_impulse_at_50_interpolates():
     assert impulse_at_50(curve) == pytest.approx(5.0)
     assert impulse_at_50(curve[:2]) is None  # never below 50 %
     assert impulse_at_50([{"impulse_Ns": 2, "survival": 0.0}]) is None  # below from the start
+    # the bounds tell the two None apart
+    assert impulse_at_50_bounds(curve) == (pytest.approx(5.0), pytest.approx(5.0))
+    assert impulse_at_50_bounds(curve[:2]) == (4.0, None)
+    assert impulse_at_50_bounds([{"impulse_Ns": 2, "survival": 0.0}]) == (0.0, 2.0)
+    assert impulse_at_50_bounds([]) is None
 
 
 def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):
