@@ -60,7 +60,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # offscreen video; before mujoco is i
 import gymnasium as gym
 import numpy as np
 
-from agents.checkpoints import CheckpointError, atomic_write_json
+from agents.checkpoints import CheckpointError, atomic_write_json, last_checkpoints
 from agents.compare import vs_plan_only
 from agents.evaluation import (
     EVAL_ENV,
@@ -381,6 +381,14 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_false",
         help="never run the step-adjusting plan-only baseline",
     )
+    p.add_argument(
+        "--last",
+        type=int,
+        default=None,
+        metavar="N",
+        help="each run directory given stands for its last N periodic checkpoints "
+        "(checkpoints/step_<n>.zip), e.g. the candidates of a selection rule",
+    )
     p.add_argument("--quiet", action="store_true", help="no table")
     return p
 
@@ -390,6 +398,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     from train import parse_env_kwargs
 
     ckpts = args.checkpoints or shipped_checkpoints()
+    if args.last is not None:
+        ckpts = [
+            c
+            for path in ckpts
+            for c in (last_checkpoints(path, args.last) if Path(path).is_dir() else [path])
+        ]
     report = evaluate(
         ckpts,
         suite=args.suite,

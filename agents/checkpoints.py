@@ -25,6 +25,7 @@ __all__ = [
     "CheckpointError",
     "atomic_write_json",
     "find_checkpoint",
+    "last_checkpoints",
     "load_model",
     "load_vecnormalize",
     "save_checkpoint",
@@ -116,6 +117,25 @@ def find_checkpoint(path: str | Path, latest: bool = False) -> Path:
     if ckpts:
         return ckpts[-1]
     raise CheckpointError(f"no model found in {p} (final_model.zip, best/, checkpoints/)")
+
+
+def last_checkpoints(run_dir: str | Path, n: int) -> list[Path]:
+    """The last ``n`` periodic checkpoints of a run (``checkpoints/step_<n>.zip``), in order of
+    env steps: the candidates a selection rule validates.
+
+    Raises:
+        ValueError: ``n < 1``.
+        CheckpointError: ``run_dir`` is not a directory or has no periodic checkpoint.
+    """
+    if n < 1:
+        raise ValueError(f"n (checkpoints per run) must be >= 1, got {n}")
+    p = Path(run_dir)
+    if not p.is_dir():
+        raise CheckpointError(f"{p} is not a run directory")
+    ckpts = sorted((p / "checkpoints").glob("step_*.zip"), key=_steps_of)
+    if not ckpts:
+        raise CheckpointError(f"no periodic checkpoint in {p / 'checkpoints'}")
+    return ckpts[-n:]
 
 
 def run_dir_of(model_path: Path) -> Path:

@@ -245,6 +245,25 @@ def test_ship_copies_one_checkpoint(trained_run, tmp_path):
     assert load_model(find_checkpoint(out), "ppo").num_timesteps == 2048
 
 
+def test_last_checkpoints_are_the_latest_periodic_ones(trained_run, tmp_path):
+    from agents.checkpoints import CheckpointError, last_checkpoints
+
+    ckpts = sorted((trained_run / "checkpoints").glob("step_*.zip"))
+    assert ckpts, "the smoke run saves periodic checkpoints"
+    (last,) = last_checkpoints(trained_run, 1)
+    steps = [int(c.stem[5:]) for c in ckpts]
+    assert last.stem == f"step_{max(steps)}"
+    assert [c.stem for c in last_checkpoints(trained_run, 99)] == [
+        f"step_{k}" for k in sorted(steps)
+    ]
+    with pytest.raises(ValueError, match=r"checkpoints per run\) must be >= 1"):
+        last_checkpoints(trained_run, 0)
+    with pytest.raises(CheckpointError, match="no periodic checkpoint"):
+        last_checkpoints(tmp_path, 1)
+    parsed = evaluate.build_parser().parse_args([str(trained_run), "--last", "2"])
+    assert parsed.last == 2
+
+
 def test_workers_give_identical_results(trained_run):
     kw = dict(suite="flat", episodes=3, seed=7, max_episode_steps=40)
     one = evaluate.evaluate([trained_run], workers=1, **kw)
