@@ -79,3 +79,22 @@ def test_bad_reports_name_what_is_missing(tmp_path, capsys):
     main([str(path)])
     out = capsys.readouterr().out
     assert "pick: a (eligible" in out and "sagittal 1.20" in out
+
+
+def test_a_j50_above_the_sweep_counts_as_its_lower_bound():
+    from agents.selection import push_ratios
+
+    base = {
+        "push-sagittal": {"push_impulse_50_Ns": 10.0},
+        "push-lateral": {"push_impulse_50_Ns": 5.0},
+    }
+    above = {
+        "push-sagittal": {"push_impulse_50_Ns": 15.0},
+        "push-lateral": {"push_impulse_50_Ns": None, "push_impulse_50_bounds_Ns": [20.0, None]},
+    }
+    below = {
+        "push-sagittal": {"push_impulse_50_Ns": 15.0},
+        "push-lateral": {"push_impulse_50_Ns": None, "push_impulse_50_bounds_Ns": [0.0, 2.0]},
+    }
+    assert push_ratios(above, base) == pytest.approx((1.5, 4.0))
+    assert push_ratios(below, base) == pytest.approx((1.5, 0.0))
