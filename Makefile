@@ -86,6 +86,12 @@ results: $(STAMP)
 	$(PY) -m agents.curves checkpoints/ablations/hybrid-timing \
 		--labels "hybrid on the step adjustment + timing, warm from the 300k joint" --plan-only \
 		--out docs/figures/results/hybrid-timing/learning_curve.png
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/plan-timing --suite all --episodes 20 \
+		--workers $(NPROC) --json docs/results/plan_timing.json \
+		--csv docs/results/plan_timing.csv --plot docs/figures/results/plan-timing
+	$(PY) -m agents.curves checkpoints/ablations/plan-timing \
+		--labels "footstep/ZMP action from zero on the step adjustment + timing" --plan-only \
+		--out docs/figures/results/plan-timing/learning_curve.png
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust --suite all \
 		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
 		--csv docs/results/residual_step_adjust.csv \
