@@ -331,6 +331,18 @@ def write_videos(report: dict[str, Any], out: str | Path, fps: int = 25) -> list
     return written
 
 
+def _checkpoint_count(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise argparse.ArgumentTypeError(
+            f"must be an integer >= 1 (checkpoints per run), got {text!r}"
+        )
+    return n
+
+
 def _suite_list(text: str) -> str:
     names = [n.strip() for n in text.split(",")]
     bad = [n for n in names if n not in (*SUITES, "all")]
@@ -383,7 +395,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "--last",
-        type=int,
+        type=_checkpoint_count,
         default=None,
         metavar="N",
         help="each run directory given stands for its last N periodic checkpoints "

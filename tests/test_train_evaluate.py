@@ -262,6 +262,8 @@ def test_last_checkpoints_are_the_latest_periodic_ones(trained_run, tmp_path):
         last_checkpoints(tmp_path, 1)
     parsed = evaluate.build_parser().parse_args([str(trained_run), "--last", "2"])
     assert parsed.last == 2
+    with pytest.raises(SystemExit):
+        evaluate.build_parser().parse_args([str(trained_run), "--last", "0"])
 
 
 def test_workers_give_identical_results(trained_run):
