@@ -14,28 +14,17 @@ Targets (same scenarios and seeds for both agents):
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
+from agents.metrics import j50_bounds
 from agents.plan_only import PlanOnlyAgent
 from agents.report import format_result, format_value
 
-__all__ = ["j50_bounds", "markdown_comparison", "markdown_results", "vs_plan_only"]
+__all__ = ["markdown_comparison", "markdown_results", "vs_plan_only"]
 
 PLAN_ONLY_NAME = PlanOnlyAgent.name
 PUSH_RATIO = 2.0
 MISMATCH_MARGIN = 0.20
-
-
-def j50_bounds(result: dict[str, Any]) -> tuple[float, float] | None:
-    """``(lo, hi)`` of a result's J50 (N·s; ``hi`` may be ``inf``), None if unknown."""
-    j = result.get("push_impulse_50_Ns")
-    if j is not None:
-        return (j, j)
-    b = result.get("push_impulse_50_bounds_Ns")
-    if b is None:
-        return None
-    return (b[0], math.inf if b[1] is None else b[1])
 
 
 def _push_met(plan: dict[str, Any], agent: dict[str, Any]) -> bool | None:

@@ -30,7 +30,7 @@ from typing import Any
 
 from agents.scenarios import Scenario
 
-__all__ = ["aggregate", "impulse_at_50", "impulse_at_50_bounds"]
+__all__ = ["aggregate", "impulse_at_50", "impulse_at_50_bounds", "j50_bounds"]
 
 
 def impulse_at_50(curve: list[dict[str, Any]]) -> float | None:
@@ -60,6 +60,19 @@ def impulse_at_50_bounds(curve: list[dict[str, Any]]) -> tuple[float, float | No
     if pts[0][1] < 0.5:
         return (0.0, float(pts[0][0]))
     return (float(pts[-1][0]), None)
+
+
+def j50_bounds(result: dict[str, Any]) -> tuple[float, float] | None:
+    """``(lo, hi)`` (N·s; ``hi`` may be ``inf``) of a result's J50: ``(J50, J50)`` where it is
+    known, else from ``push_impulse_50_bounds_Ns`` (:func:`impulse_at_50_bounds`); None if
+    neither is there (not a push scenario, or a report from before the bounds)."""
+    j = result.get("push_impulse_50_Ns")
+    if j is not None:
+        return (j, j)
+    b = result.get("push_impulse_50_bounds_Ns")
+    if b is None:
+        return None
+    return (b[0], math.inf if b[1] is None else b[1])
 
 
 def _rms(sq: float, n: int) -> float | None:

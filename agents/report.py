@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import csv
+import math
 import re
 from pathlib import Path
 from typing import Any
 
+from agents.metrics import j50_bounds
 from agents.scenarios import METRICS
 
 
@@ -25,9 +27,9 @@ def format_result(result: dict[str, Any], key: str) -> str:
     from the first level on)."""
     v = result.get(key)
     if key == "push_impulse_50_Ns" and v is None:
-        b = result.get("push_impulse_50_bounds_Ns")
+        b = j50_bounds(result)
         if b is not None:
-            return f"> {b[0]:g}" if b[1] is None else f"< {b[1]:g}"
+            return f"> {b[0]:g}" if math.isinf(b[1]) else f"< {b[1]:g}"
     return format_value(v)
 
 

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from agents.compare import MISMATCH_MARGIN, PLAN_ONLY_NAME, j50_bounds
+from agents.compare import MISMATCH_MARGIN, PLAN_ONLY_NAME
+from agents.metrics import j50_bounds
 
 __all__ = ["Candidate", "clauses", "main", "push_ratios", "select"]
 
@@ -86,13 +88,13 @@ def clauses(cand: dict[str, dict[str, Any]], base: dict[str, dict[str, Any]]) ->
 def push_ratios(
     cand: dict[str, dict[str, Any]], base: dict[str, dict[str, Any]]
 ) -> tuple[float, float]:
-    """J50 ratios to the baseline, (sagittal, lateral); a J50 above the sweep counts as its
-    lower bound (the sweep's last level), and the ratio is 0 where a J50 is below the sweep
-    or unknown."""
+    """Lower bounds of the J50 ratios to the baseline, (sagittal, lateral): a J50 above the
+    sweep counts as the sweep's last level, one below it as 0; 0 where either is unknown or the
+    baseline's has no upper bound."""
     out = []
     for sc in PUSH_SCENARIOS:
         j, j0 = j50_bounds(cand[sc]), j50_bounds(base[sc])
-        ok = j is not None and j0 is not None and j[0] > 0 and j0[0] > 0 and j0[1] < float("inf")
+        ok = j is not None and j0 is not None and 0 < j0[1] < math.inf
         out.append(j[0] / j0[1] if ok else 0.0)
     return out[0], out[1]
 
