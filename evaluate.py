@@ -15,11 +15,13 @@ evaluated if there is one, else only plan-only; with no arguments at all, on eve
 episodes per scenario (and per push level), one worker per CPU. Each checkpoint acts through the
 control interface it was trained with (``agents.evaluation.INTERFACE_FIELDS`` of its training
 config: ``prior``, ``action`` and their scales) and on the controller it was trained on top of
-(``PRIOR_FIELDS``: the online step adjustment on or off, and its settings away from their
-defaults, e.g. its step timing), unless ``--env-kwargs`` sets them. When a checkpoint acts on top
-of the step adjustment, a second baseline ``plan-only+step-adjust`` (the same controller, zero
-residual; its name lists the settings beyond ``enabled``, one such baseline per distinct setting)
-runs beside ``plan-only`` (the controller as registered), so the
+(``PRIOR_FIELDS``: every controller option away from its default, e.g. the online step
+adjustment and its timing, or a stabilizer gain; the step adjustment's ``enabled`` always),
+unless ``--env-kwargs`` sets them. When a checkpoint acts on a controller other than the one every
+agent gets, a second baseline runs beside ``plan-only`` (the controller as registered): plan-only
+on the checkpoint's own controller, zero residual, one per distinct controller, named by what it
+sets (``plan-only+step-adjust`` with the step adjustment on, then the options beyond
+``enabled``, e.g. ``plan-only+step-adjust(step_timing=True,timing_lateral=False)``), so the
 table shows both what the residual adds to its own controller and what it gives over the
 registered one (``--step-adjust-baseline`` / ``--no-step-adjust-baseline`` force it).
 
@@ -384,14 +386,14 @@ def build_parser() -> argparse.ArgumentParser:
         dest="step_adjust_baseline",
         action="store_true",
         default=None,
-        help="also run plan-only with the controller's step adjustment (default: when a "
-        "checkpoint was trained on top of it)",
+        help="also run plan-only on each checkpoint's own controller (its step adjustment and "
+        "other options it was trained with; default: when one differs from the shared one)",
     )
     sa.add_argument(
         "--no-step-adjust-baseline",
         dest="step_adjust_baseline",
         action="store_false",
-        help="never run the step-adjusting plan-only baseline",
+        help="never run plan-only on the checkpoints' own controller",
     )
     p.add_argument(
         "--last",

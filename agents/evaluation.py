@@ -43,7 +43,7 @@ from agents.scenarios import (
     build_suite,
     episode_seed,
 )
-from lipgym.control import StepAdjustConfig
+from lipgym.control import ControllerConfig
 from lipgym.envs import make_config
 from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig
 from lipgym.walk import path_length
@@ -227,17 +227,28 @@ INTERFACE_FIELDS = (
 
 #: the option that turns the controller's online step adjustment on (a dotted env option)
 STEP_ADJUST = "controller.step_adjust.enabled"
+_STEP_ADJUST_PREFIX = "controller.step_adjust."
+_CONTROLLER_PREFIX = "controller."
+
+
+def _leaf_defaults(cls: type, prefix: str) -> dict[str, Any]:
+    """``{dotted path: default}`` of every leaf field of a (nested) config dataclass."""
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(cls):
+        value = getattr(cls(), f.name)
+        if dataclasses.is_dataclass(value):
+            out.update(_leaf_defaults(type(value), f"{prefix}{f.name}."))
+        else:
+            out[prefix + f.name] = value
+    return out
+
 
 #: the controller options that are part of a checkpoint's prior (dotted paths into the env
-#: config): the residual was trained on top of the controller with these settings (the step
-#: adjustment's, e.g. its step timing; only those away from their defaults are carried, but
-#: ``enabled`` always)
-_STEP_ADJUST_PREFIX = "controller.step_adjust."
-PRIOR_FIELDS = tuple(_STEP_ADJUST_PREFIX + f.name for f in dataclasses.fields(StepAdjustConfig))
-_PRIOR_DEFAULTS = {
-    _STEP_ADJUST_PREFIX + f.name: getattr(StepAdjustConfig(), f.name)
-    for f in dataclasses.fields(StepAdjustConfig)
-}
+#: config): the residual was trained on top of the controller with these settings (its gait,
+#: stabilizer gains, step adjustment and step timing, ...; only those away from their defaults
+#: are carried, but the step adjustment's ``enabled`` always)
+_PRIOR_DEFAULTS = _leaf_defaults(ControllerConfig, _CONTROLLER_PREFIX)
+PRIOR_FIELDS = tuple(_PRIOR_DEFAULTS)
 
 
 def _at_path(config: dict[str, Any], path: str) -> tuple[bool, Any]:
@@ -266,40 +277,62 @@ def uses_step_adjust(interface: dict[str, Any]) -> bool:
     return bool(interface.get(STEP_ADJUST, False))
 
 
+def _nested(dotted: dict[str, Any]) -> dict[str, Any]:
+    """``{"a.b.c": v}`` → ``{"a": {"b": {"c": v}}}``."""
+    out: dict[str, Any] = {}
+    for key, value in dotted.items():
+        node = out
+        *parents, leaf = key.split(".")
+        for part in parents:
+            node = node.setdefault(part, {})
+        node[leaf] = value
+    return out
+
+
+def _baseline_on(prior: dict[str, Any], shared: dict[str, Any]) -> AgentSpec:
+    """Plan-only on the controller ``prior`` (dotted controller options beyond ``shared``),
+    named by what it sets: ``plan-only+step-adjust`` with the step adjustment on, then the
+    options beyond ``enabled`` (step-adjust ones by their own name, others from ``controller.``)."""
+    on = bool(prior.get(STEP_ADJUST, shared.get(STEP_ADJUST, False)))
+    base = PLAN_ONLY_STEP_ADJUST if on else PLAN_ONLY
+    extra = {
+        k.removeprefix(_STEP_ADJUST_PREFIX).removeprefix(_CONTROLLER_PREFIX): v
+        for k, v in prior.items()
+        if k != STEP_ADJUST
+    }
+    if not extra and on:
+        return PLAN_ONLY_STEP_ADJUST
+    label = ",".join(f"{k}={v}" for k, v in extra.items())
+    config = {**prior, STEP_ADJUST: True} if on else prior
+    return AgentSpec(f"{base.name}({label})", env_config=_nested(config))
+
+
 def baseline_agents(
     interfaces: list[dict[str, Any]],
     shared: dict[str, Any] | None = None,
     step_adjust: bool | None = None,
 ) -> list[AgentSpec]:
     """The baselines to run beside checkpoints acting through ``interfaces`` (each with the
-    ``shared`` env options every agent gets already applied): :data:`PLAN_ONLY`, and
-    :data:`PLAN_ONLY_STEP_ADJUST` if ``step_adjust`` — None: when a checkpoint acts on the step
-    adjustment and ``shared`` does not turn it on for every agent anyway."""
+    ``shared`` env options every agent gets already applied): :data:`PLAN_ONLY`, and if
+    ``step_adjust``, plan-only on each distinct controller the checkpoints act on beyond what
+    ``shared`` sets for every agent (their prior, :data:`PRIOR_FIELDS`: e.g. the step adjustment
+    and its timing, a stabilizer gain), :data:`PLAN_ONLY_STEP_ADJUST` if none does. None: when
+    a checkpoint acts on such a controller."""
+    shared = shared or {}
+    priors: list[dict[str, Any]] = []
+    for interface in interfaces:
+        mine = {  # in PRIOR_FIELDS order: one name per controller, however it was spelled
+            k: interface[k]
+            for k in PRIOR_FIELDS
+            if k in interface and interface[k] != shared.get(k, _PRIOR_DEFAULTS[k])
+        }
+        if mine and mine not in priors:
+            priors.append(mine)
     if step_adjust is None:
-        step_adjust = any(map(uses_step_adjust, interfaces)) and not uses_step_adjust(shared or {})
+        step_adjust = bool(priors)
     if not step_adjust:
         return [PLAN_ONLY]
-    # one baseline per distinct step-adjust setting the checkpoints act on (named by what it
-    # changes beyond `enabled`), the plain one if none does
-    settings: list[dict[str, Any]] = []
-    for interface in filter(uses_step_adjust, interfaces):
-        mine = {k: v for k, v in interface.items() if k.startswith(_STEP_ADJUST_PREFIX)}
-        if mine not in settings:
-            settings.append(mine)
-    specs, n = [], len(_STEP_ADJUST_PREFIX)
-    for mine in settings or [{STEP_ADJUST: True}]:
-        extra = {k[n:]: v for k, v in mine.items() if k != STEP_ADJUST}
-        if not extra:
-            specs.append(PLAN_ONLY_STEP_ADJUST)
-            continue
-        label = ",".join(f"{k}={v}" for k, v in extra.items())
-        specs.append(
-            AgentSpec(
-                f"{PLAN_ONLY_STEP_ADJUST.name}({label})",
-                env_config={"controller": {"step_adjust": {**extra, "enabled": True}}},
-            )
-        )
-    return [PLAN_ONLY, *specs]
+    return [PLAN_ONLY, *(_baseline_on(p, shared) for p in priors or [{STEP_ADJUST: True}])]
 
 
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:

@@ -71,17 +71,24 @@ class Scenario:
         return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
 
 
-def push_time(cfg: WalkEnvConfig, physics_dt: float) -> float:
-    """Start (plan time, s) of the push: ``PUSH_PHASE`` into step ``PUSH_STEP``'s single support,
+def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int = PUSH_STEP) -> float:
+    """Start (plan time, s) of the push: ``PUSH_PHASE`` into step ``push_step``'s single support,
     half a physics step before a physics step (on the grid itself rounding drops a substep)."""
+    if isinstance(push_step, bool) or not isinstance(push_step, int) or push_step < 1:
+        raise ValueError(f"push_step must be an integer >= 1 (1: the first swing), got {push_step}")
     gait = cfg.controller.gait
-    t_lift = gait.start_duration + (PUSH_STEP - 1) * (gait.single_support + gait.double_support)
+    t_lift = gait.start_duration + (push_step - 1) * (gait.single_support + gait.double_support)
     t = t_lift + PUSH_PHASE * gait.single_support
     return round(round(t / physics_dt) * physics_dt - 0.5 * physics_dt, 6)
 
 
 def build_suite(
-    suite: str, base: WalkEnvConfig, torso_mass: float, friction: float, physics_dt: float
+    suite: str,
+    base: WalkEnvConfig,
+    torso_mass: float,
+    friction: float,
+    physics_dt: float,
+    push_step: int = PUSH_STEP,
 ) -> list[Scenario]:
     """The scenarios of ``suite`` (or of every suite for ``"all"``).
 
@@ -90,10 +97,14 @@ def build_suite(
         torso_mass: nominal torso mass (kg): the mismatch adds 20 % of it.
         friction: nominal floor friction, the pinned value in the other mismatch scenarios.
         physics_dt: the model's physics step (s).
+        push_step: the pushed step of the push suite (a gait with shorter steps than the
+            registered one may need a later one, see the error).
     """
     if suite == "all":
         return [
-            s for name in SUITES for s in build_suite(name, base, torso_mass, friction, physics_dt)
+            s
+            for name in SUITES
+            for s in build_suite(name, base, torso_mass, friction, physics_dt, push_step)
         ]
     if suite == "flat":
         return [Scenario("flat")]
@@ -110,9 +121,13 @@ def build_suite(
             for v in SPEEDS
         ]
     if suite == "push":
-        t = push_time(base, physics_dt)
+        t = push_time(base, physics_dt, push_step)
         steps = math.ceil(round((t + SURVIVE_AFTER) / base.control_dt, 6))
-        assert t + SURVIVE_AFTER < 2 * t + 0.1, "a second push would fall inside the episode"
+        if not t + SURVIVE_AFTER < 2 * t + 0.1:  # the env pushes again push_interval after
+            raise ValueError(
+                f"push_step {push_step} pushes at {t:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} s: "
+                "a second push would fall inside the episode; push a later step"
+            )
         common = {
             "vx_range": (PUSH_SPEED, PUSH_SPEED),
             "vy_range": (0.0, 0.0),

@@ -188,6 +188,41 @@ def test_checkpoint_on_the_step_timing_gets_it_and_its_baseline(trained_run, tmp
         env.close()
 
 
+def test_checkpoint_on_other_controller_settings_gets_them_and_its_baseline(trained_run, tmp_path):
+    """Any controller option a checkpoint trained with (here a stabilizer gain) is part of its
+    prior: it acts with it, and so does the plan-only baseline beside it."""
+    run = _copy(trained_run, tmp_path / "gain")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    cfg["env_config"]["controller"]["stabilizer"]["dcm_gain"] = 4.0
+    cfg_path.write_text(json.dumps(cfg))
+    report = evaluate.evaluate([run], suite="flat", episodes=1, max_episode_steps=20)
+    names = [a["name"] for a in report["agents"]]
+    assert names == ["plan-only", "plan-only(stabilizer.dcm_gain=4.0)", "gain/final_model"]
+    assert report["agents"][1]["interface"] == {"controller.stabilizer.dcm_gain": 4.0}
+    assert report["config_mismatches"] == {"gain/final_model": []}
+    sc = evaluate._STATE["scenarios"][0]
+    for agent, gain in zip(evaluate._STATE["agents"], (3.0, 4.0, 4.0), strict=True):
+        env = make_env(EVAL_ENV, evaluate.episode_overrides(sc, None, 0, agent))
+        assert env.unwrapped.config.controller.stabilizer.dcm_gain == gain
+        env.close()
+
+
+def test_baseline_names_list_the_controller_beyond_the_shared_options():
+    from agents.evaluation import STEP_ADJUST, baseline_agents
+
+    timing = {"controller.step_adjust.step_timing": True}
+    gain = {"controller.stabilizer.dcm_gain": 4.0}
+    names = [a.name for a in baseline_agents([{STEP_ADJUST: True, **timing, **gain}, {}])]
+    assert names == ["plan-only", "plan-only+step-adjust(stabilizer.dcm_gain=4.0,step_timing=True)"]
+    # what --env-kwargs set for every agent is no one's own controller
+    shared = {STEP_ADJUST: True, **gain}
+    names = [a.name for a in baseline_agents([{**shared, **timing}], shared)]
+    assert names == ["plan-only", "plan-only+step-adjust(step_timing=True)"]
+    assert [a.name for a in baseline_agents([shared], shared)] == ["plan-only"]
+    assert [a.name for a in baseline_agents([shared], shared, step_adjust=False)] == ["plan-only"]
+
+
 def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
     from agents.curves import load_run, plan_only_eval, plot_learning_curves
 

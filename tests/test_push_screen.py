@@ -1,0 +1,66 @@
+"""The quick push screen (agents.push_screen) and the pushed step of the push suite."""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+import pytest
+
+from agents.push_screen import format_screen, screen
+from agents.scenarios import PUSH_STEP, build_suite, push_time
+from lipgym.envs import make_config
+
+EVAL_ENV = "lipgym/G1Walk-v0"
+
+
+def _base(**kwargs):
+    return make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **kwargs})
+
+
+def test_push_step_moves_the_push_by_whole_steps():
+    cfg = _base()
+    gait = cfg.controller.gait
+    dt = 0.002
+    later = push_time(cfg, dt, PUSH_STEP + 1) - push_time(cfg, dt, PUSH_STEP)
+    assert later == pytest.approx(gait.single_support + gait.double_support, abs=1e-9)
+    with pytest.raises(ValueError, match="push_step"):
+        push_time(cfg, dt, 0)
+
+
+def test_a_push_too_early_for_one_push_per_episode_names_push_step():
+    # a gait of 0.4 s single support pushes step 4 at 2.72 s: the env would push again at 5.5 s
+    base = _base(**{"controller.gait.single_support": 0.4})
+    with pytest.raises(ValueError, match=r"push_step 4 .*push a later step"):
+        build_suite("push", base, 10.0, 1.0, 0.002)
+    (sagittal, _) = build_suite("push", base, 10.0, 1.0, 0.002, push_step=5)
+    t = sagittal.overrides["push_interval_range"][0]
+    assert t == pytest.approx(push_time(base, 0.002, 5))
+
+
+def test_screen_counts_each_direction_of_the_suite_episodes():
+    rows = screen(levels=(0.0, 30.0), episodes=2, workers=1)
+    assert [r["impulse_Ns"] for r in rows] == [0.0, 30.0]
+    assert all(r["agent"] == "plan-only" for r in rows)
+    # no push: both episodes survive; 30 N·s (3.3 × plan-only's sagittal J50) falls both ways
+    assert rows[0]["forward"] == [1, 1] and rows[0]["backward"] == [1, 1]
+    assert rows[1]["forward"] == [0, 1] and rows[1]["backward"] == [0, 1]
+    table = format_screen(rows).splitlines()
+    assert table[0] == "| agent | impulse N·s | forward | backward |"
+    assert table[-1] == "| plan-only | 30 | 0/1 | 0/1 |"
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "match"),
+    [
+        ({"scenario": "push-up"}, "scenario"),
+        ({"episodes": 0}, "episodes"),
+        ({"levels": (math.nan,)}, "levels"),
+        ({"levels": ()}, "levels"),
+        ({"workers": 0}, "workers"),
+        ({"plan_only": False}, "nothing to screen"),
+    ],
+)
+def test_screen_rejects_bad_arguments(kwargs, match):
+    with pytest.raises(ValueError, match=match):
+        screen(**kwargs)
