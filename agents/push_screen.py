@@ -33,7 +33,6 @@ from agents.evaluation import (
     PLAN_ONLY,
     AgentSpec,
     agent_interface,
-    build_suite,
     clear_cache,
     episode_seed,
     interface_of,
@@ -42,7 +41,7 @@ from agents.evaluation import (
     run_episode,
     training_env_config,
 )
-from agents.scenarios import PUSH_DIRECTIONS, PUSH_STEP
+from agents.scenarios import PUSH_DIRECTIONS, PUSH_STEP, push_scenario
 from lipgym.envs import make_config
 
 __all__ = ["format_screen", "screen"]
@@ -51,21 +50,8 @@ _WORKER: dict[str, Any] = {}
 
 
 def _scenario(env_kwargs: dict[str, Any], name: str, push_step: int, robot):
-    model = robot.model
     base = make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **env_kwargs})
-    (scenario,) = [
-        s
-        for s in build_suite(
-            "push",
-            base,
-            torso_mass=float(model.body_mass[model.body("torso_link").id]),
-            friction=float(model.geom_friction[robot.floor_geom_id, 0]),
-            physics_dt=float(model.opt.timestep),
-            push_step=push_step,
-        )
-        if s.name == name
-    ]
-    return scenario
+    return push_scenario(name, base, robot, push_step)
 
 
 def _episode(job: tuple[AgentSpec, dict[str, Any], str, int, float, int, int]) -> bool:

@@ -28,7 +28,6 @@ from agents.evaluation import (
     agent_interface,
     agent_policy,
     baseline_agents,
-    build_suite,
     clear_cache,
     episode_seed,
     interface_of,
@@ -36,7 +35,7 @@ from agents.evaluation import (
     make_env,
     training_env_config,
 )
-from agents.scenarios import PUSH_DIRECTIONS
+from agents.scenarios import PUSH_DIRECTIONS, push_scenario
 from lipgym.envs import make_config
 
 __all__ = ["AIRBORNE_S", "DIRECTIONS", "plot_traces", "trace_push"]
@@ -59,19 +58,7 @@ def _scenario_overrides(direction: str, impulse: float, robot) -> dict[str, Any]
     if not (math.isfinite(impulse) and 0.0 <= impulse <= 100.0):
         raise ValueError(f"impulse must be in [0, 100] N·s, got {impulse}")
     name, angle = DIRECTIONS[direction]
-    model = robot.model
-    torso = model.body("torso_link").id
-    (scenario,) = [
-        s
-        for s in build_suite(
-            "push",
-            make_config(None, **_registered_kwargs()),
-            torso_mass=float(model.body_mass[torso]),
-            friction=float(model.geom_friction[robot.floor_geom_id, 0]),
-            physics_dt=float(model.opt.timestep),
-        )
-        if s.name == name
-    ]
+    scenario = push_scenario(name, make_config(None, **_registered_kwargs()), robot)
     return {
         **scenario.overrides,
         "push_impulse_range": (impulse, impulse),

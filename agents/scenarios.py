@@ -161,6 +161,27 @@ def build_suite(
     raise ValueError(f"unknown suite {suite!r}; known: {[*SUITES, 'all']}")
 
 
+def push_scenario(name: str, base: WalkEnvConfig, robot, push_step: int = PUSH_STEP) -> Scenario:
+    """The push suite's scenario ``name`` (a key of :data:`PUSH_DIRECTIONS`) for the env config
+    ``base``, on ``robot``'s model (a :class:`lipgym.robots.RobotModel`)."""
+    if name not in PUSH_DIRECTIONS:
+        raise ValueError(f"scenario must be one of {sorted(PUSH_DIRECTIONS)}, got {name!r}")
+    model = robot.model
+    (scenario,) = [
+        s
+        for s in build_suite(
+            "push",
+            base,
+            torso_mass=float(model.body_mass[model.body("torso_link").id]),
+            friction=float(model.geom_friction[robot.floor_geom_id, 0]),
+            physics_dt=float(model.opt.timestep),
+            push_step=push_step,
+        )
+        if s.name == name
+    ]
+    return scenario
+
+
 def episode_seed(seed: int, index: int) -> int:
     """The env seed of episode ``index``: the same for every agent, scenario and level."""
     return int(np.random.SeedSequence([int(seed), int(index)]).generate_state(1)[0])
