@@ -92,6 +92,10 @@ results: $(STAMP)
 	$(PY) -m agents.curves checkpoints/ablations/plan-timing \
 		--labels "footstep/ZMP action from zero on the step adjustment + timing" --plan-only \
 		--out docs/figures/results/plan-timing/learning_curve.png
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-step-adjust --no-step-adjust-baseline \
+		--suite push --episodes 20 --workers $(NPROC) \
+		--env-kwargs $(TIMING) controller.stabilizer.dcm_gain=4.0 \
+		--json docs/results/dcm_gain4_push.json
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust --suite all \
 		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
 		--csv docs/results/residual_step_adjust.csv \
