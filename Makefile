@@ -25,7 +25,13 @@ ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward
 TIMING := controller.step_adjust.enabled=true controller.step_adjust.step_timing=true \
 	controller.step_adjust.timing_lateral=false
 results: $(STAMP)
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-step-adjust --suite all \
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-dcm4 --suite all --episodes 20 \
+		--workers $(NPROC) --json docs/results/shipped_dcm4.json \
+		--csv docs/results/shipped_dcm4.csv --plot docs/figures/results/shipped-dcm4
+	$(PY) -m agents.curves checkpoints/residual-ppo-dcm4 \
+		--labels "shipped (session 11): fine-tune on adjust+timing+DCM gain 4" \
+		--plan-only --out docs/figures/results/shipped-dcm4/learning_curve.png
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-ppo-step-adjust --suite all \
 		--episodes 20 --workers $(NPROC) --json docs/results/shipped_step_adjust.json \
 		--csv docs/results/shipped_step_adjust.csv --plot docs/figures/results/shipped-step-adjust
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo checkpoints/ablations/residual-300k \
@@ -92,7 +98,7 @@ results: $(STAMP)
 	$(PY) -m agents.curves checkpoints/ablations/plan-timing \
 		--labels "footstep/ZMP action from zero on the step adjustment + timing" --plan-only \
 		--out docs/figures/results/plan-timing/learning_curve.png
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-step-adjust --no-step-adjust-baseline \
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-ppo-step-adjust --no-step-adjust-baseline \
 		--suite push --episodes 20 --workers $(NPROC) \
 		--env-kwargs $(TIMING) controller.stabilizer.dcm_gain=4.0 \
 		--json docs/results/dcm_gain4_push.json
@@ -121,6 +127,7 @@ results: $(STAMP)
 			--out docs/figures/results/residual-step-adjust/push_trace_$${d%%:*}_$${d##*:}.png; \
 	done
 	cp docs/results/eval.json checkpoints/residual-ppo/eval.json
+	cp docs/results/shipped_dcm4.json checkpoints/residual-ppo-dcm4/eval.json
 
 train: $(STAMP)
 	$(PY) train.py
