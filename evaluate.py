@@ -49,7 +49,6 @@ and one checkpoint â‰ˆ 75 s with 2 workers; ``push`` with 2 episodes per level â
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import os
 import re
 import sys
@@ -78,12 +77,12 @@ from agents.evaluation import (
     config_diff,
     dotted,
     episode_seed,
-    interface_of,
-    load_agent_spec,
+    init_worker,
+    load_checkpoints,
     make_env,
     print_report,
     run_episode,
-    training_env_config,
+    unique_names,
     versions,
     write_csv,
     write_plots,
@@ -107,15 +106,6 @@ def shipped_checkpoints(root: Path = SHIPPED_CHECKPOINTS) -> list[Path]:
     return sorted(p for p in root.iterdir() if p.is_dir() and (p / "config.json").exists())
 
 
-def _checkpoint_interface(path: str | Path) -> dict[str, Any]:
-    """The control interface of checkpoint ``path`` ({} where its config cannot be read:
-    :func:`load_agent_spec` then names the problem)."""
-    try:
-        return interface_of(training_env_config(path))
-    except CheckpointError:
-        return {}
-
-
 def episode_overrides(
     scenario: Scenario, level: int | None, index: int, agent: AgentSpec | None = None
 ) -> dict[str, Any]:
@@ -130,13 +120,6 @@ def episode_overrides(
     if cap is not None:
         out["max_episode_steps"] = min(out.get("max_episode_steps", cap), cap)
     return out
-
-
-def _init_worker() -> None:
-    import torch
-
-    torch.set_num_threads(1)
-    clear_cache()  # each worker loads its own models
 
 
 def _run_job(job: tuple[int, int, int | None, int]) -> dict[str, Any]:
@@ -166,7 +149,7 @@ def _run_jobs(jobs: list, workers: int) -> list[dict[str, Any]]:
             return [_run_job(j) for j in jobs]
         finally:
             torch.set_num_threads(threads)
-    with multiprocessing.get_context("fork").Pool(workers, initializer=_init_worker) as pool:
+    with multiprocessing.get_context("fork").Pool(workers, initializer=init_worker) as pool:
         return pool.map(_run_job, jobs, chunksize=1)
 
 
@@ -246,19 +229,10 @@ def evaluate(
         )
     ]
     _STATE["scenarios"] = scenarios
-    loaded, interfaces = [], []
-    for path in checkpoints:  # each checked against the env it will act in
-        interfaces.append({**_checkpoint_interface(path), **_STATE["env_kwargs"]})
-        probe = make_env(EVAL_ENV, interfaces[-1], robot)
-        try:
-            loaded.append(load_agent_spec(path, probe))
-        finally:
-            probe.close()
-    agents = baseline_agents(interfaces, _STATE["env_kwargs"], step_adjust_baseline) + loaded
-    names = [a.name for a in agents]
-    for i, a in enumerate(agents):  # unique names (two runs may share a model stem)
-        if names.count(a.name) > 1:
-            agents[i] = dataclasses.replace(a, name=f"{a.name}#{i}")
+    loaded, interfaces = load_checkpoints(checkpoints, robot, _STATE["env_kwargs"])
+    agents = unique_names(
+        baseline_agents(interfaces, _STATE["env_kwargs"], step_adjust_baseline) + loaded
+    )
     _STATE["agents"] = agents
     skipped = {}
     for sc in scenarios:

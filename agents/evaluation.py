@@ -63,6 +63,7 @@ __all__ = [
     "aggregate",
     "baseline_agents",
     "build_suite",
+    "checkpoint_interface",
     "clear_cache",
     "config_as_json",
     "config_diff",
@@ -70,12 +71,15 @@ __all__ = [
     "episode_seed",
     "impulse_at_50",
     "impulse_at_50_bounds",
+    "init_worker",
     "interface_of",
     "load_agent_spec",
+    "load_checkpoints",
     "make_env",
     "print_report",
     "run_episode",
     "training_env_config",
+    "unique_names",
     "uses_step_adjust",
     "versions",
     "write_csv",
@@ -333,6 +337,48 @@ def baseline_agents(
     if not step_adjust:
         return [PLAN_ONLY]
     return [PLAN_ONLY, *(_baseline_on(p, shared) for p in priors or [{STEP_ADJUST: True}])]
+
+
+def checkpoint_interface(path: str | Path) -> dict[str, Any]:
+    """The control interface of checkpoint ``path`` ({} where its config cannot be read:
+    :func:`load_agent_spec` then names the problem)."""
+    try:
+        return interface_of(training_env_config(path))
+    except CheckpointError:
+        return {}
+
+
+def load_checkpoints(
+    paths: list[str | Path], robot, env_kwargs: dict[str, Any] | None = None
+) -> tuple[list[AgentSpec], list[dict[str, Any]]]:
+    """``(specs, interfaces)`` of checkpoints: each checked against the env it will act in, its
+    own control interface and prior with ``env_kwargs`` (every agent's options) on top."""
+    specs, interfaces = [], []
+    for path in paths:
+        interfaces.append({**checkpoint_interface(path), **(env_kwargs or {})})
+        probe = make_env(EVAL_ENV, interfaces[-1], robot)
+        try:
+            specs.append(load_agent_spec(path, probe))
+        finally:
+            probe.close()
+    return specs, interfaces
+
+
+def unique_names(agents: list[AgentSpec]) -> list[AgentSpec]:
+    """``agents`` with a repeated name suffixed ``#<index>`` (two runs may share a model stem)."""
+    names = [a.name for a in agents]
+    return [
+        dataclasses.replace(a, name=f"{a.name}#{i}") if names.count(a.name) > 1 else a
+        for i, a in enumerate(agents)
+    ]
+
+
+def init_worker() -> None:
+    """Initializer of an evaluation worker process: one torch thread, its own models."""
+    import torch
+
+    torch.set_num_threads(1)
+    clear_cache()
 
 
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:

@@ -9,8 +9,9 @@ boundary in seconds rather than the push suite's minutes. Episode ``i`` of a lev
 suite's (``agents.scenarios``: 0.25 m/s forward, one 0.1 s push at the pelvis 30 % into the
 pushed step's single support, the episode ends 3 s after the push): the env seed
 ``episode_seed(seed, i)`` and the direction ``i mod 2``, so the screen's episodes are the
-suite's first ones at each level. Checkpoints act through the interface they were trained with
-(``--env-kwargs`` on top), as in ``evaluate.py``.
+suite's first ones at each level. Checkpoints act through the interface and controller they
+were trained with (``--env-kwargs`` on top), and plan-only runs beside them, also on a
+checkpoint's own controller where that differs, as in ``evaluate.py``.
 
 A screen, not a measurement: with a few episodes per direction a level's survival moves in
 large steps, and near the fall boundary single episodes flip with the initial noise; quote
@@ -20,26 +21,22 @@ large steps, and near the fall boundary single episodes flip with the initial no
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import math
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
 import gymnasium as gym
 
-from agents.checkpoints import CheckpointError
 from agents.evaluation import (
     EVAL_ENV,
-    PLAN_ONLY,
     AgentSpec,
     agent_interface,
-    clear_cache,
+    baseline_agents,
     episode_seed,
-    interface_of,
-    load_agent_spec,
-    make_env,
+    init_worker,
+    load_checkpoints,
     run_episode,
-    training_env_config,
+    unique_names,
 )
 from agents.scenarios import PUSH_DIRECTIONS, PUSH_STEP, push_scenario
 from lipgym.envs import make_config
@@ -74,13 +71,6 @@ def _episode(job: tuple[AgentSpec, dict[str, Any], str, int, float, int, int]) -
     return bool(result["survived"])
 
 
-def _init_worker() -> None:
-    import torch
-
-    torch.set_num_threads(1)
-    clear_cache()
-
-
 def screen(
     checkpoints: list[str] | None = None,
     scenario: str = "push-sagittal",
@@ -110,24 +100,10 @@ def screen(
 
     robot = load_model(G1)
     _scenario(env_kwargs, scenario, push_step, robot)  # bad settings fail here, not in a worker
-    agents = [PLAN_ONLY] if plan_only else []
-    for path in checkpoints or []:
-        try:
-            interface = {**interface_of(training_env_config(path)), **env_kwargs}
-        except CheckpointError:
-            interface = dict(env_kwargs)  # load_agent_spec names the problem
-        probe = make_env(EVAL_ENV, interface, robot)
-        try:
-            agents.append(load_agent_spec(path, probe))
-        finally:
-            probe.close()
+    loaded, interfaces = load_checkpoints(checkpoints or [], robot, env_kwargs)
+    agents = unique_names((baseline_agents(interfaces, env_kwargs) if plan_only else []) + loaded)
     if not agents:
         raise ValueError("nothing to screen: give checkpoints or leave plan-only on")
-    names = [a.name for a in agents]
-    agents = [
-        dataclasses.replace(a, name=f"{a.name}#{i}") if names.count(a.name) > 1 else a
-        for i, a in enumerate(agents)
-    ]
     jobs = [
         (agent, env_kwargs, scenario, push_step, float(j), i, seed)
         for agent in agents
@@ -138,7 +114,7 @@ def screen(
         _WORKER["robot"] = robot
         outcomes = list(map(_episode, jobs))
     else:
-        with ProcessPoolExecutor(workers, initializer=_init_worker) as pool:
+        with ProcessPoolExecutor(workers, initializer=init_worker) as pool:
             outcomes = list(pool.map(_episode, jobs))
     labels = [label for label, _ in PUSH_DIRECTIONS[scenario]]
     rows, k = [], 0
@@ -180,7 +156,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--push-step", type=int, default=PUSH_STEP, help="the pushed step (1 = first)")
     p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--no-plan-only", action="store_true", help="screen the checkpoints only")
+    p.add_argument("--no-plan-only", action="store_true", help="screen the checkpoints only (no baselines)")
     p.add_argument("--env-kwargs", nargs="*", default=None, help="JSON or key=value items")
     args = p.parse_args(argv)
     try:

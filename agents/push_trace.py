@@ -30,10 +30,9 @@ from agents.evaluation import (
     baseline_agents,
     clear_cache,
     episode_seed,
-    interface_of,
-    load_agent_spec,
+    load_checkpoints,
     make_env,
-    training_env_config,
+    unique_names,
 )
 from agents.scenarios import PUSH_DIRECTIONS, push_scenario
 from lipgym.envs import make_config
@@ -221,15 +220,8 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
 
     robot = load_model(G1)
     clear_cache()
-    loaded, interfaces = [], []
-    for path in args.checkpoints:  # each in the env of its own control interface
-        interfaces.append(interface_of(training_env_config(path)))
-        probe = make_env(EVAL_ENV, interfaces[-1], robot)
-        try:
-            loaded.append(load_agent_spec(path, probe))
-        finally:
-            probe.close()
-    agents = baseline_agents(interfaces) + loaded
+    loaded, interfaces = load_checkpoints(args.checkpoints, robot)
+    agents = unique_names(baseline_agents(interfaces) + loaded)
     traces = {
         a.name: trace_push(a, args.direction, args.impulse, args.episode, args.seed, robot)
         for a in agents
