@@ -156,7 +156,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--push-step", type=int, default=PUSH_STEP, help="the pushed step (1 = first)")
     p.add_argument("--workers", type=int, default=1)
-    p.add_argument("--no-plan-only", action="store_true", help="screen the checkpoints only (no baselines)")
+    p.add_argument("--no-plan-only", action="store_true", help="no baselines")
     p.add_argument("--env-kwargs", nargs="*", default=None, help="JSON or key=value items")
     args = p.parse_args(argv)
     try:
