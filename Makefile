@@ -28,7 +28,7 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-dcm4 --suite all --episodes 20 \
 		--workers $(NPROC) --json docs/results/shipped_dcm4.json \
 		--csv docs/results/shipped_dcm4.csv --plot docs/figures/results/shipped-dcm4
-	$(PY) -m agents.curves checkpoints/residual-ppo-dcm4 \
+	$(PY) -m agents.tools.curves checkpoints/residual-ppo-dcm4 \
 		--labels "shipped (session 11): fine-tune on adjust+timing+DCM gain 4" \
 		--plan-only --out docs/figures/results/shipped-dcm4/learning_curve.png
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-ppo-step-adjust --suite all \
@@ -89,13 +89,13 @@ results: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --no-step-adjust-baseline \
 		--suite push --episodes 20 --workers $(NPROC) --json docs/results/hybrid_timing_joints_only.json \
 		--env-kwargs plan_step_scale=0.0 plan_zmp_scale=0.0
-	$(PY) -m agents.curves checkpoints/ablations/hybrid-timing \
+	$(PY) -m agents.tools.curves checkpoints/ablations/hybrid-timing \
 		--labels "hybrid on the step adjustment + timing, warm from the 300k joint" --plan-only \
 		--out docs/figures/results/hybrid-timing/learning_curve.png
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/plan-timing --suite all --episodes 20 \
 		--workers $(NPROC) --json docs/results/plan_timing.json \
 		--csv docs/results/plan_timing.csv --plot docs/figures/results/plan-timing
-	$(PY) -m agents.curves checkpoints/ablations/plan-timing \
+	$(PY) -m agents.tools.curves checkpoints/ablations/plan-timing \
 		--labels "footstep/ZMP action from zero on the step adjustment + timing" --plan-only \
 		--out docs/figures/results/plan-timing/learning_curve.png
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-ppo-step-adjust --no-step-adjust-baseline \
@@ -106,7 +106,7 @@ results: $(STAMP)
 		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
 		--csv docs/results/residual_step_adjust.csv \
 		--plot docs/figures/results/residual-step-adjust
-	$(PY) -m agents.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
+	$(PY) -m agents.tools.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
 		checkpoints/ablations/hybrid checkpoints/ablations/hybrid-warm \
 		checkpoints/ablations/hybrid-vel checkpoints/ablations/residual-step-adjust \
 		--labels "residual (shipped run)" "residual, 0.1-0.3 m/s commands" \
@@ -117,12 +117,12 @@ results: $(STAMP)
 		--plan-only --each \
 		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
 	for d in left:8 right:10 forward:12 backward:12; do \
-		MUJOCO_GL=egl $(PY) -m agents.push_trace checkpoints/residual-ppo \
+		MUJOCO_GL=egl $(PY) -m agents.tools.push_trace checkpoints/residual-ppo \
 			checkpoints/ablations/hybrid --direction $${d%%:*} --impulse $${d##*:} \
 			--out docs/figures/results/push_trace_$${d%%:*}_$${d##*:}.png; \
 	done
 	for d in left:8 forward:12 backward:14; do \
-		MUJOCO_GL=egl $(PY) -m agents.push_trace checkpoints/ablations/residual-step-adjust \
+		MUJOCO_GL=egl $(PY) -m agents.tools.push_trace checkpoints/ablations/residual-step-adjust \
 			--direction $${d%%:*} --impulse $${d##*:} \
 			--out docs/figures/results/residual-step-adjust/push_trace_$${d%%:*}_$${d##*:}.png; \
 	done

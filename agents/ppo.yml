@@ -23,3 +23,17 @@ lipgym/G1WalkPush-v0: &residual
 
 lipgym/G1Walk-v0:
   <<: *residual
+
+# the same on the controller presets (lipgym.control.presets)
+lipgym/G1WalkStepAdjust-v0:
+  <<: *residual
+lipgym/G1WalkPushStepAdjust-v0:
+  <<: *residual
+lipgym/G1WalkStepTiming-v0:
+  <<: *residual
+lipgym/G1WalkPushStepTiming-v0:
+  <<: *residual
+lipgym/G1WalkStepTimingDCM4-v0:
+  <<: *residual
+lipgym/G1WalkPushStepTimingDCM4-v0:
+  <<: *residual

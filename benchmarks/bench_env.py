@@ -9,7 +9,7 @@ the same with ``action="hybrid"`` and exploring actions (N(0, 0.14): the footste
 and the plan is rebuilt, every step); the raw physics bound (the same model's ``mj_step`` ×
 substeps per env step, while walking); Gymnasium's ``Humanoid-v5``; two independent processes
 at once (what the vCPUs scale to, no IPC); SB3's ``SubprocVecEnv`` of 2 and
-``agents.vec_env.PinnedSubprocVecEnv`` of 2 (the one ``train.py`` uses: pinned workers that
+``agents.training.vec_env.PinnedSubprocVecEnv`` of 2 (the one ``train.py`` uses: pinned workers that
 poll before they sleep), totals and ratios to one process. Every env walks without resets (one
 long episode), the vec envs included. The rounds are interleaved, so a slow spell of the
 machine hits every row alike; the table shows medians.
@@ -26,16 +26,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
-import sys
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import lipgym  # noqa: F401  (registers the ids)
-
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # agents/
 
 
 def _overrides(pairs: list[str]) -> dict:
@@ -170,7 +166,7 @@ def _vec(kind: str, steps: int) -> float:
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
     from stable_baselines3.common.vec_env import SubprocVecEnv
 
-    from agents.vec_env import make_vec_env
+    from agents.training.vec_env import make_vec_env
 
     if kind == "sb3":
         venv = sb3_make_vec_env(

@@ -5,7 +5,7 @@
 Trains PPO with ``agents/ppo.yml``'s hyperparameters (one torch thread, as ``train.py``) for
 ``--steps`` env steps from scratch, once per round for each setup, side by side in one run:
 ``DummyVecEnv`` of 4 (one process), SB3's ``SubprocVecEnv`` of 2, and
-``agents.vec_env.PinnedSubprocVecEnv`` (``train.py``'s default) of 2 with blocking and with
+``agents.training.vec_env.PinnedSubprocVecEnv`` (``train.py``'s default) of 2 with blocking and with
 polling workers, and of 4. Prints the median steps/s of each setup and its ratio to the
 ``DummyVecEnv``.
 """
@@ -13,17 +13,13 @@ polling workers, and of 4. Prints the median steps/s of each setup and its ratio
 from __future__ import annotations
 
 import argparse
-import os
-import sys
 import time
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))  # agents/
-
 import lipgym  # noqa: F401  (registers the ids)
-from agents.hyperparams import load_hyperparams
-from agents.vec_env import make_vec_env
+from agents.training.hyperparams import load_hyperparams
+from agents.training.vec_env import make_vec_env
 
 SETUPS = (
     ("DummyVecEnv of 4 (one process)", "dummy", 4, {}),

@@ -22,8 +22,6 @@ from multiprocessing import get_context
 
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-
 from lipgym.robots import G1, load_model
 from lipgym.walk import WalkScenario, simulate_walk
 

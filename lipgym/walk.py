@@ -25,6 +25,7 @@ from lipgym.control import AnalyticalController, ControllerConfig
 from lipgym.control.controller import pelvis_tilt
 from lipgym.control.stabilizer import clip_to_support
 from lipgym.gait import Command
+from lipgym.metrics import path_length
 from lipgym.render import TrackingRenderer
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
 
@@ -122,18 +123,6 @@ class WalkResult:
         out = dataclasses.asdict(self)
         out.pop("series")
         return out
-
-
-def path_length(points: NDArray[np.float64], window: int) -> float:
-    """Length (m) of a planar path after a moving average over ``window`` samples (one stride:
-    it removes the lateral sway of walking, so turning on the spot is not counted as distance)."""
-    if len(points) < 2:
-        return 0.0
-    w = max(1, min(int(window), len(points)))
-    kernel = np.ones(w) / w
-    smooth = np.column_stack([np.convolve(points[:, k], kernel, mode="valid") for k in (0, 1)])
-    smooth = np.vstack([points[:1], smooth, points[-1:]])  # keep the true start and end
-    return float(np.sum(np.hypot(*np.diff(smooth, axis=0).T)))
 
 
 def is_fallen(data: mujoco.MjData, robot: LoadedRobot, non_foot_contact: bool) -> bool:

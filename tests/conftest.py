@@ -22,6 +22,18 @@ def robot():
     return load_model(G1)
 
 
+@pytest.fixture(scope="session")
+def trained_run(tmp_path_factory):
+    """A 2048-step PPO run of ``train.py`` (2 envs, one process), shared by the session."""
+    from runtools import TRAIN_ARGS
+
+    from agents.training import cli as train_cli
+
+    run = tmp_path_factory.mktemp("train") / "run"
+    train_cli.main([*TRAIN_ARGS, "--run-dir", str(run)])
+    return run
+
+
 settings.register_profile("ci", max_examples=60, deadline=None, derandomize=True)
 settings.load_profile("ci")
 

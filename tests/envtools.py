@@ -8,7 +8,7 @@ import numpy as np
 
 from lipgym.envs import ENV_IDS
 
-WALK, PUSH = ENV_IDS
+WALK, PUSH = ENV_IDS[:2]  # lipgym/G1Walk-v0, lipgym/G1WalkPush-v0 (the default preset)
 TRACKING = (
     "com_tracking",
     "dcm_tracking",

@@ -2,24 +2,16 @@
 
 from __future__ import annotations
 
-import importlib.util
 import math
-import sys
-from pathlib import Path
 
 import pytest
-
-BENCH = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_lip.py"
 
 
 @pytest.fixture(scope="module")
 def bench():
-    spec = importlib.util.spec_from_file_location("bench_lip", BENCH)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules["bench_lip"] = module  # dataclasses look the module up by name
-    spec.loader.exec_module(module)
-    yield module
-    sys.modules.pop("bench_lip", None)
+    import bench_lip  # benchmarks/ is on pytest's pythonpath (pyproject.toml)
+
+    return bench_lip
 
 
 def test_time_per_call_counts_calls(bench):

@@ -1,13 +1,8 @@
-"""agents.compare: each checkpoint against plan-only with the benchmark's targets."""
+"""agents.evaluation.compare: each checkpoint against plan-only with the benchmark's targets."""
 
 from __future__ import annotations
 
-import sys
-from pathlib import Path
-
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from agents.compare import markdown_comparison, vs_plan_only
+from agents.evaluation.compare import markdown_comparison, vs_plan_only
 
 
 def _r(agent, scenario, **kw):
@@ -57,7 +52,7 @@ def test_targets_per_suite():
 
 
 def test_markdown_results_rows():
-    from agents.compare import markdown_results
+    from agents.evaluation.compare import markdown_results
 
     report = {
         "results": [

@@ -9,7 +9,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from lipgym.lip import PiecewisePolynomial
-from lipgym.lip.piecewise import taylor_shift
+from lipgym.lip.polynomial import taylor_shift
 
 
 def test_public_example():

@@ -1,4 +1,4 @@
-"""The quick push screen (agents.push_screen) and the pushed step of the push suite."""
+"""The quick push screen (agents.tools.push_screen) and the pushed step of the push suite."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import gymnasium as gym
 import pytest
 
-from agents.push_screen import format_screen, screen
-from agents.scenarios import PUSH_STEP, build_suite, push_time
+from agents.evaluation.scenarios import PUSH_STEP, build_suite, push_time
+from agents.tools.push_screen import format_screen, screen
 from lipgym.envs import make_config
 
 EVAL_ENV = "lipgym/G1Walk-v0"

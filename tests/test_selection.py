@@ -1,10 +1,10 @@
-"""The selection rule applied to validation reports (agents.selection)."""
+"""The selection rule applied to validation reports (agents.tools.selection)."""
 
 import json
 
 import pytest
 
-from agents.selection import main, select
+from agents.tools.selection import main, select
 
 WALK = ("flat", "speed-0.1", "speed-0.2", "speed-0.3")
 MISMATCH = ("mismatch-torso+20%", "mismatch-kp-20%")
@@ -82,7 +82,7 @@ def test_bad_reports_name_what_is_missing(tmp_path, capsys):
 
 
 def test_a_j50_above_the_sweep_counts_as_its_lower_bound():
-    from agents.selection import push_ratios
+    from agents.tools.selection import push_ratios
 
     base = {
         "push-sagittal": {"push_impulse_50_Ns": 10.0},

@@ -291,29 +291,19 @@ def test_no_push_no_adjustment(robot):
 
 def test_bench_push_trials_and_delivered_impulse(robot):
     """benchmarks/bench_push.py: fixed, balanced trials; the full nominal impulse is delivered."""
-    import importlib.util
-    import sys
-    from pathlib import Path
+    import bench_push as bench  # benchmarks/ is on pytest's pythonpath (pyproject.toml)
 
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "bench_push.py"
-    spec = importlib.util.spec_from_file_location("bench_push", path)
-    bench = importlib.util.module_from_spec(spec)
-    sys.modules["bench_push"] = bench  # dataclasses look the module up by name
-    try:
-        spec.loader.exec_module(bench)
-        trials = bench.make_trials(20)
-        assert trials == bench.make_trials(20)
-        assert sorted({t.step for t in trials}) == [4, 5, 6, 7]
-        assert sum(t.stance == "left" for t in trials) == 10
-        assert {t.phase for t in trials} == {0.1, 0.2, 0.3, 0.4, 0.5}
-        dt = robot.model.opt.timestep
-        for t in trials:  # on the physics time grid (simulate_walk counts the pushed steps)
-            assert t.push_time == pytest.approx(round(t.push_time / dt) * dt, abs=1e-9)
-        res = bench.run_trial(trials[0], "x", 3.0, False, robot)
-        assert res.survived
-        assert res.delivered_Ns == pytest.approx(3.0, rel=1e-9)
-    finally:
-        sys.modules.pop("bench_push", None)
+    trials = bench.make_trials(20)
+    assert trials == bench.make_trials(20)
+    assert sorted({t.step for t in trials}) == [4, 5, 6, 7]
+    assert sum(t.stance == "left" for t in trials) == 10
+    assert {t.phase for t in trials} == {0.1, 0.2, 0.3, 0.4, 0.5}
+    dt = robot.model.opt.timestep
+    for t in trials:  # on the physics time grid (simulate_walk counts the pushed steps)
+        assert t.push_time == pytest.approx(round(t.push_time / dt) * dt, abs=1e-9)
+    res = bench.run_trial(trials[0], "x", 3.0, False, robot)
+    assert res.survived
+    assert res.delivered_Ns == pytest.approx(3.0, rel=1e-9)
 
 
 # ---------------------------------------------------------------------------- across episodes

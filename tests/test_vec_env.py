@@ -1,16 +1,14 @@
-"""agents.vec_env: pinned, polling subprocess workers give the same episodes as in-process envs."""
+"""agents.training.vec_env: pinned, polling subprocess workers give the same episodes as
+in-process envs."""
 
 from __future__ import annotations
 
 import os
-import sys
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
-
-from agents.vec_env import PinnedSubprocVecEnv, make_vec_env, worker_cpus
+from agents.training.vec_env import PinnedSubprocVecEnv, make_vec_env, worker_cpus
 
 ENV = "lipgym/G1Walk-v0"
 

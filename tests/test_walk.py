@@ -10,8 +10,9 @@ import pytest
 
 from lipgym.control import AnalyticalController, com_state
 from lipgym.gait import Command
+from lipgym.metrics import path_length
 from lipgym.robots import reset_to_crouch
-from lipgym.walk import WalkScenario, main, path_length, simulate_walk
+from lipgym.walk import WalkScenario, main, simulate_walk
 
 
 def test_walks_5_s_without_falling(robot):
@@ -97,6 +98,12 @@ def test_path_length_ignores_sway():
     t = np.linspace(0, 10, 1001)
     pts = np.column_stack([0.25 * t, 0.05 * np.sin(2 * np.pi * t / 1.6)])
     assert path_length(pts, 160) == pytest.approx(2.5, rel=0.03)
+
+
+def test_path_length_still_importable_from_walk():
+    import lipgym.walk
+
+    assert lipgym.walk.path_length is path_length
 
 
 def test_bad_scenario():

@@ -3,11 +3,19 @@
 from lipgym.control.controller import AnalyticalController, ControllerConfig, ControlOutput
 from lipgym.control.feedforward import StaticFeedforward
 from lipgym.control.ik import IKConfig, IKResult, WholeBodyIK
+from lipgym.control.presets import (
+    CONTROLLER_PRESETS,
+    DEFAULT_PRESET,
+    controller_preset,
+    preset_name,
+)
 from lipgym.control.sensors import UNLOADED_FZ, ContactMeasurement, com_state, measure_contacts
 from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
 
 __all__ = [
+    "CONTROLLER_PRESETS",
+    "DEFAULT_PRESET",
     "UNLOADED_FZ",
     "AnalyticalController",
     "ContactMeasurement",
@@ -23,5 +31,7 @@ __all__ = [
     "StepAdjuster",
     "WholeBodyIK",
     "com_state",
+    "controller_preset",
     "measure_contacts",
+    "preset_name",
 ]

@@ -32,6 +32,7 @@ from lipgym.control.ik import IKConfig, IKResult, WholeBodyIK
 from lipgym.control.sensors import ContactMeasurement, com_state, measure_contacts
 from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
+from lipgym.errors import ConfigError
 from lipgym.gait import Command, GaitConfig, GaitPlanner, GaitReference
 from lipgym.robots import LoadedRobot
 
@@ -65,9 +66,9 @@ class ControllerConfig:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.control_dt) and 0 < self.control_dt <= 0.1):
-            raise ValueError(f"control_dt must be in (0, 0.1] s, got {self.control_dt}")
+            raise ConfigError(f"control_dt must be in (0, 0.1] s, got {self.control_dt}")
         if not (isinstance(self.ik_every, int) and 1 <= self.ik_every <= 10):
-            raise ValueError(f"ik_every must be an int in [1, 10], got {self.ik_every}")
+            raise ConfigError(f"ik_every must be an int in [1, 10], got {self.ik_every}")
 
 
 @dataclass
@@ -119,7 +120,7 @@ class AnalyticalController:
         model = robot.model
         n_sub = self.config.control_dt / model.opt.timestep
         if abs(n_sub - round(n_sub)) > 1e-6:
-            raise ValueError(
+            raise ConfigError(
                 f"control_dt ({self.config.control_dt}) must be a multiple of the physics "
                 f"timestep ({model.opt.timestep})"
             )

@@ -39,6 +39,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import blas, lapack
 
+from lipgym.errors import ConfigError
 from lipgym.robots.model import LoadedRobot
 
 __all__ = ["IKConfig", "IKResult", "WholeBodyIK"]
@@ -81,7 +82,7 @@ class IKConfig:
             min(self.max_iters, self.damping, self.error_damping) < 0
             or min(self.tol, self.max_step) <= 0
         ):
-            raise ValueError(
+            raise ConfigError(
                 "IKConfig needs max_iters, damping, error_damping >= 0 and tol, max_step > 0"
             )
 

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.errors import ConfigError
+
 _ONLY = (np.array([True, False]), np.array([False, True]))
 
 __all__ = [
@@ -95,7 +97,7 @@ class StabilizerConfig:
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+                raise ConfigError(f"{name} must be finite and >= 0, got {v}")
         for name in (
             "foot_damping",
             "foot_damping_leak",
@@ -105,7 +107,7 @@ class StabilizerConfig:
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} must be finite and > 0, got {v}")
+                raise ConfigError(f"{name} must be finite and > 0, got {v}")
 
 
 def clip_to_support(

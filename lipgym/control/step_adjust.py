@@ -69,6 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.errors import ConfigError
 from lipgym.gait import GaitConfig, GaitPlanner
 from lipgym.lip import basis_step, boundedness_constraint
 
@@ -140,10 +141,10 @@ class StepAdjustConfig:
         ):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {v}")
+                raise ConfigError(f"{name} must be finite and >= 0, got {v}")
         res = self.timing_resolution
         if not (math.isfinite(res) and res > 0):
-            raise ValueError(f"timing_resolution must be finite and > 0, got {res}")
+            raise ConfigError(f"timing_resolution must be finite and > 0, got {res}")
 
 
 def _beyond(
@@ -178,7 +179,7 @@ class StepAdjuster:
 
     def __init__(self, config: StepAdjustConfig, gait: GaitConfig) -> None:
         if config.recovery_double_support > gait.double_support:
-            raise ValueError(
+            raise ConfigError(
                 f"recovery_double_support must be in [0, {gait.double_support}] s (the gait's "
                 f"double support), got {config.recovery_double_support}"
             )

@@ -5,6 +5,10 @@ Registered ids (``import lipgym`` registers them):
 - ``lipgym/G1Walk-v0``: flat ground, a velocity command per episode, 50 Hz, 1000 steps.
 - ``lipgym/G1WalkPush-v0``: the same with random pushes, domain randomization (friction, link
   masses, torso mass, PD gains), one-tick actuator latency and observation noise.
+- the same two on each controller preset (:mod:`lipgym.control.presets`):
+  ``lipgym/G1WalkStepAdjust-v0``, ``lipgym/G1WalkStepTiming-v0``,
+  ``lipgym/G1WalkStepTimingDCM4-v0`` and their ``G1WalkPush...`` twins
+  (:data:`PRESET_ENV_IDS`).
 
 ``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
 ``max_episode_steps``, which Gymnasium itself takes for a ``TimeLimit`` wrapper (it truncates
@@ -17,33 +21,63 @@ from __future__ import annotations
 
 import gymnasium as gym
 
+from lipgym.control import CONTROLLER_PRESETS, DEFAULT_PRESET
 from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig, make_config
 from lipgym.envs.observation import ObservationLayout
 from lipgym.envs.walk_env import G1WalkEnv
+from lipgym.errors import ConfigError
 
 __all__ = [
     "ENV_IDS",
+    "PRESET_ENV_IDS",
     "G1WalkEnv",
     "ObservationLayout",
     "PerturbationConfig",
     "RewardWeights",
     "WalkEnvConfig",
+    "env_id_for",
     "make_config",
     "register_envs",
 ]
 
 PUSH_PERTURBATION = PerturbationConfig(push=True, randomize=True, latency=True)
 
-ENV_IDS = ("lipgym/G1Walk-v0", "lipgym/G1WalkPush-v0")
+#: the id suffix of each non-default controller preset: ``lipgym/G1Walk<suffix>-v0``
+_PRESET_SUFFIX = {
+    "step-adjust": "StepAdjust",
+    "step-timing": "StepTiming",
+    "step-timing-dcm4": "StepTimingDCM4",
+}
+
+#: env id → (controller preset, pushes and randomization on)
+PRESET_ENV_IDS: dict[str, tuple[str, bool]] = {
+    "lipgym/G1Walk-v0": (DEFAULT_PRESET, False),
+    "lipgym/G1WalkPush-v0": (DEFAULT_PRESET, True),
+    **{
+        f"lipgym/G1Walk{push}{suffix}-v0": (preset, bool(push))
+        for preset, suffix in _PRESET_SUFFIX.items()
+        for push in ("", "Push")
+    },
+}
+ENV_IDS = tuple(PRESET_ENV_IDS)
+
+
+def env_id_for(preset: str, push: bool = False) -> str:
+    """The registered id of controller preset ``preset`` (with pushes or without)."""
+    for env_id, spec in PRESET_ENV_IDS.items():
+        if spec == (preset, push):
+            return env_id
+    raise ConfigError(f"preset must be one of {sorted(CONTROLLER_PRESETS)}, got {preset!r}")
 
 
 def register_envs() -> None:
     """Register the lipgym ids with Gymnasium (idempotent)."""
-    if "lipgym/G1Walk-v0" not in gym.registry:
-        gym.register(id="lipgym/G1Walk-v0", entry_point="lipgym.envs.walk_env:G1WalkEnv")
-    if "lipgym/G1WalkPush-v0" not in gym.registry:
-        gym.register(
-            id="lipgym/G1WalkPush-v0",
-            entry_point="lipgym.envs.walk_env:G1WalkEnv",
-            kwargs={"perturbation": PUSH_PERTURBATION, "obs_noise": 1.0},
-        )
+    for env_id, (preset, push) in PRESET_ENV_IDS.items():
+        if env_id in gym.registry:
+            continue
+        kwargs: dict = {}
+        if push:
+            kwargs.update(perturbation=PUSH_PERTURBATION, obs_noise=1.0)
+        if preset != DEFAULT_PRESET:
+            kwargs["controller"] = preset
+        gym.register(id=env_id, entry_point="lipgym.envs.walk_env:G1WalkEnv", kwargs=kwargs or None)

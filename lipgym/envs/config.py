@@ -13,7 +13,8 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-from lipgym.control import ControllerConfig
+from lipgym.control import ControllerConfig, controller_preset
+from lipgym.errors import ConfigError
 
 __all__ = [
     "ACTIONS",
@@ -33,23 +34,23 @@ def _range(name: str, value: tuple[float, float], lo: float, hi: float) -> None:
     try:
         a, b = (float(v) for v in value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a (min, max) pair of numbers, got {value!r}") from None
+        raise ConfigError(f"{name} must be a (min, max) pair of numbers, got {value!r}") from None
     if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
-        raise ValueError(
+        raise ConfigError(
             f"{name} must be a (min, max) pair with {lo} <= min <= max <= {hi}, got {value}"
         )
 
 
 def _in(name: str, value: float, lo: float, hi: float) -> None:
     if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
+        raise ConfigError(f"{name} must be a number in [{lo}, {hi}], got {value!r}")
     if not (math.isfinite(value) and lo <= value <= hi):
-        raise ValueError(f"{name} must be in [{lo}, {hi}], got {value}")
+        raise ConfigError(f"{name} must be in [{lo}, {hi}], got {value}")
 
 
 def _bool(name: str, value: object) -> None:
     if not isinstance(value, bool):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
+        raise ConfigError(f"{name} must be True or False, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -81,12 +82,12 @@ class RewardWeights:
         for f in dataclasses.fields(self):
             v = getattr(self, f.name)
             if isinstance(v, bool) or not isinstance(v, numbers.Real):
-                raise ValueError(f"reward {f.name} must be a number, got {v!r}")
+                raise ConfigError(f"reward {f.name} must be a number, got {v!r}")
             if f.name.endswith("_scale"):
                 if not (math.isfinite(v) and v > 0):
-                    raise ValueError(f"reward {f.name} must be finite and > 0, got {v}")
+                    raise ConfigError(f"reward {f.name} must be finite and > 0, got {v}")
             elif not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"reward weight {f.name} must be finite and >= 0, got {v}")
+                raise ConfigError(f"reward weight {f.name} must be finite and >= 0, got {v}")
 
 
 @dataclass(frozen=True)
@@ -141,7 +142,7 @@ class PerturbationConfig:
         _range("kp_scale_range", self.kp_scale_range, 0.3, 3.0)
         _in("rough_amplitude", self.rough_amplitude, 0.0, 0.1)
         if self.terrain not in ("flat", "rough"):
-            raise ValueError(f"terrain must be 'flat' or 'rough', got {self.terrain!r}")
+            raise ConfigError(f"terrain must be 'flat' or 'rough', got {self.terrain!r}")
 
 
 @dataclass(frozen=True)
@@ -169,7 +170,9 @@ class WalkEnvConfig:
         init_noise: joint angle/velocity noise at reset (rad, rad/s).
         reward: reward weights.
         perturbation: pushes and randomization.
-        controller: the analytical controller (prior, observation and reward reference).
+        controller: the analytical controller (prior, observation and reward reference), or
+            the name of a preset (:data:`lipgym.control.CONTROLLER_PRESETS`: ``"registered"``,
+            ``"step-adjust"``, ``"step-timing"``, ``"step-timing-dcm4"``), replaced by its config.
     """
 
     prior: str = "plan"
@@ -193,19 +196,21 @@ class WalkEnvConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
     def __post_init__(self) -> None:
+        if isinstance(self.controller, str):  # a preset's name
+            object.__setattr__(self, "controller", controller_preset(self.controller))
         for name, kind in (
             ("reward", RewardWeights),
             ("perturbation", PerturbationConfig),
             ("controller", ControllerConfig),
         ):
             if not isinstance(getattr(self, name), kind):
-                raise ValueError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
+                raise ConfigError(f"{name} must be a {kind.__name__}, got {getattr(self, name)!r}")
         if self.prior not in ("plan", "none"):
-            raise ValueError(f"prior must be 'plan' or 'none', got {self.prior!r}")
+            raise ConfigError(f"prior must be 'plan' or 'none', got {self.prior!r}")
         if self.action not in ACTIONS:
-            raise ValueError(f"action must be one of {ACTIONS}, got {self.action!r}")
+            raise ConfigError(f"action must be one of {ACTIONS}, got {self.action!r}")
         if self.prior == "none" and self.action != "joint":
-            raise ValueError(f"action={self.action!r} needs prior='plan'")
+            raise ConfigError(f"action={self.action!r} needs prior='plan'")
         _in("residual_scale", self.residual_scale, 0.0, 1.0)
         _in("none_action_scale", self.none_action_scale, 0.0, 3.0)
         _in("plan_zmp_scale", self.plan_zmp_scale, 0.0, 0.2)
@@ -216,7 +221,7 @@ class WalkEnvConfig:
         _in("control_dt", self.control_dt, 0.002, 0.1)
         ratio = self.control_dt / self.controller.control_dt
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:
-            raise ValueError(
+            raise ConfigError(
                 f"control_dt ({self.control_dt}) must be a multiple of the controller's "
                 f"control_dt ({self.controller.control_dt})"
             )
@@ -225,7 +230,9 @@ class WalkEnvConfig:
             and not isinstance(self.max_episode_steps, bool)
             and self.max_episode_steps >= 1
         ):
-            raise ValueError(f"max_episode_steps must be an int >= 1, got {self.max_episode_steps}")
+            raise ConfigError(
+                f"max_episode_steps must be an int >= 1, got {self.max_episode_steps}"
+            )
         _in("obs_noise", self.obs_noise, 0.0, 10.0)
         _in("min_pelvis_height", self.min_pelvis_height, 0.0, 1.0)
         _in("max_tilt", self.max_tilt, 0.05, math.pi)
@@ -237,8 +244,11 @@ def make_config(base: WalkEnvConfig | None = None, **overrides: Any) -> WalkEnvC
     """``base`` with ``overrides``: top-level fields, or fields of ``reward``/``perturbation``
     given flat (``push=True``, ``alive=2.0``); any nested field (also of the analytical
     controller) by its dotted path (``"reward.alive"``, ``"controller.step_adjust.enabled"``,
-    ``"controller.gait.single_support"``)."""
+    ``"controller.gait.single_support"``); ``controller="step-timing-dcm4"`` (a preset's name,
+    :mod:`lipgym.control.presets`) first, dotted controller options on top of it."""
     base = WalkEnvConfig() if base is None else base
+    if isinstance(overrides.get("controller"), str):  # the preset, before any dotted option
+        base = dataclasses.replace(base, controller=controller_preset(overrides.pop("controller")))
     top = {f.name for f in dataclasses.fields(WalkEnvConfig)}
     nested = {
         "reward": {f.name for f in dataclasses.fields(RewardWeights)},
@@ -250,7 +260,7 @@ def make_config(base: WalkEnvConfig | None = None, **overrides: Any) -> WalkEnvC
         if "." in key:
             group, *path = key.split(".")
             if group not in top:
-                raise ValueError(f"unknown option {key!r}; valid groups: {sorted(top)}")
+                raise ConfigError(f"unknown option {key!r}; valid groups: {sorted(top)}")
             current = direct.get(group, getattr(base, group))
             direct[group] = _replace_path(current, path, value, key)
         elif key in top:
@@ -260,7 +270,7 @@ def make_config(base: WalkEnvConfig | None = None, **overrides: Any) -> WalkEnvC
             sub[group][key] = value
         else:
             valid = sorted(top | nested["reward"] | nested["perturbation"])
-            raise ValueError(f"unknown option {key!r}; valid: {valid}")
+            raise ConfigError(f"unknown option {key!r}; valid: {valid}")
     for group in ("reward", "perturbation"):
         if sub[group]:
             current = direct.get(group, getattr(base, group))
@@ -272,11 +282,11 @@ def _replace_path(obj: Any, path: list[str], value: Any, key: str) -> Any:
     """``obj`` (a frozen dataclass) with the field at ``path`` set to ``value``; each level is
     rebuilt, so its own checks run. ``key`` (the dotted option) names any error."""
     if not dataclasses.is_dataclass(obj):
-        raise ValueError(f"unknown option {key!r}: {type(obj).__name__} has no fields")
+        raise ConfigError(f"unknown option {key!r}: {type(obj).__name__} has no fields")
     names = sorted(f.name for f in dataclasses.fields(obj))
     name = path[0]
     if name not in names:
-        raise ValueError(
+        raise ConfigError(
             f"unknown option {key!r}: {type(obj).__name__} has no field {name!r}; valid: {names}"
         )
     if len(path) == 1:

@@ -5,6 +5,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, fields
 
+from lipgym.errors import ConfigError
+
 __all__ = ["Command", "GaitConfig"]
 
 
@@ -12,7 +14,7 @@ def _check(name: str, value: float, lo: float, hi: float, *, lo_open: bool = Fal
     ok = math.isfinite(value) and (value > lo if lo_open else value >= lo) and value <= hi
     if not ok:
         bracket = "(" if lo_open else "["
-        raise ValueError(f"{name} must be in {bracket}{lo}, {hi}], got {value}")
+        raise ConfigError(f"{name} must be in {bracket}{lo}, {hi}], got {value}")
 
 
 @dataclass(frozen=True)
@@ -33,7 +35,7 @@ class Command:
         for f in fields(self):
             v = float(getattr(self, f.name))
             if not math.isfinite(v):
-                raise ValueError(f"{f.name} must be finite, got {v}")
+                raise ConfigError(f"{f.name} must be finite, got {v}")
             object.__setattr__(self, f.name, v)
 
 
@@ -101,7 +103,7 @@ class GaitConfig:
         _check("horizon_steps", self.horizon_steps, 2, 100)
         _check("g", self.g, 0.0, 100.0, lo_open=True)
         if self.transfer not in ("cubic", "quintic"):
-            raise ValueError(f"transfer must be 'cubic' or 'quintic', got {self.transfer!r}")
+            raise ConfigError(f"transfer must be 'cubic' or 'quintic', got {self.transfer!r}")
 
     @property
     def omega(self) -> float:

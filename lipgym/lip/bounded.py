@@ -37,7 +37,8 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lipgym.lip.pendulum import check_omega
-from lipgym.lip.piecewise import PiecewisePolynomial, horner
+from lipgym.lip.piecewise import PiecewisePolynomial
+from lipgym.lip.polynomial import horner
 
 __all__ = ["BoundedCoM", "bounded_maps"]
 

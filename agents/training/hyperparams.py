@@ -11,7 +11,8 @@ import yaml
 
 __all__ = ["AGENTS_DIR", "load_hyperparams"]
 
-AGENTS_DIR = Path(__file__).resolve().parent
+#: where the algorithm YAML files (``ppo.yml``, ``ppo_kl.yml``, ``sac.yml``) live
+AGENTS_DIR = Path(__file__).resolve().parents[1]
 
 # keys rl-zoo3 consumes itself rather than passing to the algorithm
 _ZOO_KEYS = ("n_envs", "n_timesteps", "policy", "normalize", "env_wrapper", "frame_stack")

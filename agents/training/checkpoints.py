@@ -2,8 +2,10 @@
 
 A checkpoint is ``<name>.zip`` (the SB3 model, optimizer state included) and
 ``<name>_vecnormalize.pkl`` beside it; the run directory's ``config.json`` holds the env id and
-config they were trained with. Every file is written to a temporary name and renamed, so a
-kill never leaves a half-written checkpoint.
+config they were trained with, and how the run ended (``status``: ``"running"``, ``"finished"``,
+``"interrupted"`` or ``"crashed"``, with the exception). Every file is written to a temporary
+name and renamed, so a kill never leaves a half-written checkpoint. A crashed run's model is
+``crashed_model.zip``: kept for a look, never taken as the run's final model.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
+from lipgym.errors import CheckpointError
+
 __all__ = [
     "ALGOS",
     "CheckpointError",
@@ -28,14 +32,13 @@ __all__ = [
     "last_checkpoints",
     "load_model",
     "load_vecnormalize",
+    "read_run_config",
+    "read_vecnormalize",
+    "run_crashed",
     "save_checkpoint",
 ]
 
 ALGOS: dict[str, type[BaseAlgorithm]] = {"ppo": PPO, "sac": SAC}
-
-
-class CheckpointError(ValueError):
-    """A checkpoint that cannot be used: missing, corrupt, or made for another env."""
 
 
 def _atomic(path: Path, write) -> None:
@@ -99,6 +102,8 @@ def find_checkpoint(path: str | Path, latest: bool = False) -> Path:
     Default (evaluation): the final model, else the best one, else the latest checkpoint.
     ``latest=True`` (resuming): the one saved at the most env steps among the final model and
     ``checkpoints/step_<n>.zip`` (a run killed hard leaves a newer step than its final model).
+    A crashed run's ``final_model.zip`` (one left by an earlier, finished part of a resumed run)
+    is not its final model: evaluation takes its best or latest checkpoint instead.
     """
     p = Path(path)
     if p.is_file():
@@ -106,16 +111,22 @@ def find_checkpoint(path: str | Path, latest: bool = False) -> Path:
     if not p.exists():
         raise CheckpointError(f"checkpoint {p} does not exist")
     ckpts = sorted((p / "checkpoints").glob("step_*.zip"), key=_steps_of)
+    crashed = run_crashed(p)
     final = p / "final_model.zip"
+    finals = [final] if final.exists() and not crashed else []
     if latest:
-        cands = ([final] if final.exists() else []) + ckpts
+        cands = finals + ckpts
         if cands:  # max() keeps the first of equals: the final model wins a tie
             return max(cands, key=_steps_of)
-    for cand in (final, p / "best" / "best_model.zip"):
+    for cand in (*finals, p / "best" / "best_model.zip"):
         if cand.exists():
             return cand
     if ckpts:
         return ckpts[-1]
+    if crashed:
+        raise CheckpointError(
+            f"run {p} crashed ({_crash_text(p)}) and left no best or periodic checkpoint"
+        )
     raise CheckpointError(f"no model found in {p} (final_model.zip, best/, checkpoints/)")
 
 
@@ -136,6 +147,28 @@ def last_checkpoints(run_dir: str | Path, n: int) -> list[Path]:
     if not ckpts:
         raise CheckpointError(f"no periodic checkpoint in {p / 'checkpoints'}")
     return ckpts[-n:]
+
+
+def read_run_config(run_dir: str | Path) -> dict[str, Any]:
+    """A run directory's ``config.json``; :class:`CheckpointError` naming it if unreadable."""
+    path = Path(run_dir) / "config.json"
+    try:
+        return json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise CheckpointError(f"cannot read {path}: {exc}") from exc
+
+
+def run_crashed(run_dir: str | Path) -> bool:
+    """Whether the run in ``run_dir`` ended with an exception (its ``config.json`` says so)."""
+    path = Path(run_dir) / "config.json"
+    if not path.exists():
+        return False
+    return read_run_config(run_dir).get("status") == "crashed"
+
+
+def _crash_text(run_dir: Path) -> str:
+    crash = read_run_config(run_dir).get("crash") or {}
+    return crash.get("error", "no error recorded")
 
 
 def run_dir_of(model_path: Path) -> Path:
@@ -166,8 +199,7 @@ def load_model(path: str | Path, algo: str | None = None, **kwargs: Any) -> Base
             f"truncated; entries: {sorted(names)})"
         )
     if algo is None:
-        cfg = json.loads((run_dir_of(path) / "config.json").read_text())
-        algo = cfg["algo"]
+        algo = read_run_config(run_dir_of(path))["algo"]
     if algo not in ALGOS:
         raise CheckpointError(f"unknown algo {algo!r} for {path}; known: {sorted(ALGOS)}")
     try:
@@ -194,16 +226,34 @@ def vecnormalize_path(model_path: Path) -> Path:
     return legacy if legacy.exists() else beside
 
 
+def read_vecnormalize(path: str | Path) -> VecNormalize:
+    """The VecNormalize pickled at ``path``, without an env (:meth:`VecNormalize.set_venv`
+    attaches one); :class:`CheckpointError` naming the file if it cannot be read or holds
+    something else."""
+    path = Path(path)
+    try:
+        with open(path, "rb") as fh:
+            vn = pickle.load(fh)
+    except Exception as exc:  # a garbage pickle can raise almost anything while it loads
+        raise CheckpointError(
+            f"cannot read VecNormalize {path}: not a readable pickle ({type(exc).__name__}: {exc})"
+        ) from exc
+    if not isinstance(vn, VecNormalize):
+        raise CheckpointError(
+            f"cannot read VecNormalize {path}: it holds a {type(vn).__name__}, not a VecNormalize"
+        )
+    return vn
+
+
 def load_vecnormalize(model_path: Path, venv) -> VecNormalize | None:
     """The VecNormalize saved with ``model_path`` wrapped around ``venv``, frozen for evaluation
     (``training=False``, ``norm_reward=False``), or None if the model was trained without one."""
     p = vecnormalize_path(Path(model_path))
     if not p.exists():
         return None
+    vn = read_vecnormalize(p)
     try:
-        vn = VecNormalize.load(str(p), venv)
-    except (EOFError, pickle.UnpicklingError, AttributeError) as exc:
-        raise CheckpointError(f"cannot load VecNormalize {p}: {exc}") from exc
+        vn.set_venv(venv)
     except (ValueError, AssertionError) as exc:
         raise CheckpointError(f"VecNormalize {p} does not fit this env: {exc}") from exc
     vn.training = False

@@ -1,7 +1,7 @@
 """Learning curves of train.py runs: episode reward, fixed-seed eval survival and distance vs steps.
 
-    python -m agents.curves RUN_DIR [RUN_DIR ...] [--labels a b ...] [--plan-only]
-        [--out docs/figures/learning_curves.png] [--json curves.json]
+    python -m agents.tools.curves RUN_DIR [RUN_DIR ...] [--labels a b ...] [--plan-only]
+        [--out results/learning_curves.png] [--json curves.json]
 
 Each run directory of ``train.py`` holds ``eval/evaluations.npz`` (SB3's ``EvalCallback`` log:
 the fixed-seed evaluation episodes' returns and lengths at each evaluation, the first one on the
@@ -43,7 +43,7 @@ class RunCurves:
         num_timesteps: env steps trained (``config.json``; the last eval step if unfinished).
         wall_time_s: training wall time (``config.json``; None while it runs or if it was
             stopped hard).
-        shipped_step: for a directory written by :mod:`agents.ship`, the env steps of the
+        shipped_step: for a directory written by :mod:`agents.tools.ship`, the env steps of the
             checkpoint it holds (the curves go on past it: the logs are the whole run's).
         shipped_wall_time_s: the wall time from the run's start to that checkpoint.
     """
@@ -61,7 +61,14 @@ class RunCurves:
     shipped_wall_time_s: float | None = None
 
 
-def _tensorboard_scalar(tb_dir: Path, tag: str) -> tuple[list[int], list[float]]:
+#: the training return of a shipped run directory (``agents.tools.ship`` writes it from the
+#: run's TensorBoard ``rollout/ep_rew_mean``, so a shipped checkpoint carries no event files)
+TRAIN_RETURN_FILE = "eval/train_return.json"
+
+
+def tensorboard_scalar(tb_dir: Path, tag: str) -> tuple[list[int], list[float]]:
+    """``(steps, values)`` of the scalar ``tag`` in the TensorBoard event files under ``tb_dir``
+    (the last value per step; ``([], [])`` where there are none)."""
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
 
     steps: dict[int, float] = {}
@@ -92,13 +99,18 @@ def load_run(run_dir: str | Path, name: str | None = None) -> RunCurves:
         steps = [int(s) for s in d["timesteps"]]
         returns = [float(np.mean(r)) for r in d["results"]]
         survival = [float(np.mean(np.asarray(n) >= limit)) for n in d["ep_lengths"]]
-    shipped = cfg.get("shipped_from") or {}  # agents.ship: the shipped checkpoint's steps
+    shipped = cfg.get("shipped_from") or {}  # agents.tools.ship: the shipped checkpoint's steps
     distance: list[float] = []
     walk = run_dir / "eval" / "walk.npz"
     if walk.exists():
         with np.load(walk) as d:
             distance = [float(np.mean(x)) for x in d["distance_m"]]
-    train_steps, train_return = _tensorboard_scalar(run_dir / "tb", "rollout/ep_rew_mean")
+    shipped_return = run_dir / TRAIN_RETURN_FILE
+    if shipped_return.exists():
+        train = json.loads(shipped_return.read_text())
+        train_steps, train_return = train["steps"], train["ep_rew_mean"]
+    else:
+        train_steps, train_return = tensorboard_scalar(run_dir / "tb", "rollout/ep_rew_mean")
     return RunCurves(
         name=name or run_dir.name,
         eval_steps=steps,
@@ -135,15 +147,18 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
 
     Rebuilds ``train.py``'s evaluation env (the run's env id, its env kwargs without ``prior``
     and the evaluation overrides, seeded ``seed + 10000``) and runs as many episodes as the run's
-    evaluations did with the zero action, one after the other in that env as SB3's
-    ``evaluate_policy`` does. The zero action is plan-only for both ``action`` settings, and
-    keeping the run's ``action`` keeps its episodes: the observation size sets how many noise
-    draws the env's random stream gives per step, and so the pushes that follow. Returns
-    ``{"survival", "return", "distance_m", "episodes"}`` (the
-    return under the run's reward weights).
+    evaluations did with the zero action through SB3's ``evaluate_policy``, the loop the
+    training's evaluation callback runs. The zero action is plan-only for both ``action``
+    settings, and keeping the run's ``action`` keeps its episodes: the observation size sets how
+    many noise draws the env's random stream gives per step, and so the pushes that follow.
+    Returns ``{"survival", "return", "distance_m", "episodes"}`` (the return under the run's
+    reward weights).
     """
-    from agents.vec_env import make_vec_env
-    from train import EVAL_OVERRIDES
+    from stable_baselines3.common.evaluation import evaluate_policy
+
+    from agents.plan_only import PlanOnlyAgent
+    from agents.training.run_config import EVAL_OVERRIDES
+    from agents.training.vec_env import make_vec_env
 
     cfg, kwargs, episodes = _eval_setting(run_dir)
     kwargs = {k: tuple(v) if isinstance(v, list) else v for k, v in kwargs.items()}
@@ -152,29 +167,31 @@ def plan_only_eval(run_dir: str | Path) -> dict[str, float]:
     n_envs = episodes if cfg.get("eval_layout") == "env-per-episode" else 1
     env = make_vec_env(cfg["env"], n_envs, seed, {**kwargs, **EVAL_OVERRIDES}, subproc=False)
     env.seed(seed)
-    env.reset()
-    zero = np.zeros((n_envs, *env.action_space.shape), dtype=np.float32)
-    returns, lengths, distances = [], [], []
-    ret, n, x0 = [0.0] * n_envs, [0] * n_envs, [None] * n_envs
-    left = [episodes // n_envs + (i < episodes % n_envs) for i in range(n_envs)]
-    while any(left):
-        _, reward, done, info = env.step(zero)
-        for i in range(n_envs):
-            if not left[i]:
-                continue
-            ret[i], n[i] = ret[i] + float(reward[i]), n[i] + 1
-            x0[i] = float(info[i]["com"][0]) if x0[i] is None else x0[i]
-            if done[i]:
-                returns.append(ret[i])
-                lengths.append(n[i])
-                distances.append(float(info[i]["com"][0]) - x0[i])
-                ret[i], n[i], x0[i], left[i] = 0.0, 0, None, left[i] - 1
+    start: dict[int, float] = {}  # env index → CoM x at the episode's first step
+    distances: list[float] = []
+
+    def distance(locals_: dict[str, Any], _globals: dict[str, Any]) -> None:
+        i, info = int(locals_["i"]), locals_["info"]
+        if "com" in info:
+            start.setdefault(i, float(info["com"][0]))
+            if locals_["done"]:
+                distances.append(float(info["com"][0]) - start.pop(i))
+
+    returns, lengths = evaluate_policy(
+        PlanOnlyAgent(env.action_space),
+        env,
+        n_eval_episodes=episodes,
+        deterministic=True,
+        return_episode_rewards=True,
+        callback=distance,
+        warn=False,
+    )
     env.close()
     limit = int(cfg["env_config"]["max_episode_steps"])
     return {
         "survival": float(np.mean(np.asarray(lengths) >= limit)),
         "return": float(np.mean(returns)),
-        "distance_m": float(np.mean(distances)),
+        "distance_m": float(np.mean(distances)) if distances else 0.0,
         "episodes": episodes,
     }
 
@@ -236,7 +253,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p.add_argument("runs", nargs="+", help="train.py run directories")
     p.add_argument("--labels", nargs="*", default=None, help="one per run (default: dir names)")
     p.add_argument("--plan-only", action="store_true", help="the plan-only survival line")
-    p.add_argument("--out", default="learning_curves.png", help="PNG path")
+    p.add_argument(
+        "--out", default="results/learning_curves.png", help="PNG path (default under results/)"
+    )
     p.add_argument("--json", default=None, help="write the curves here")
     p.add_argument(
         "--each", action="store_true", help="also one PNG per run beside --out (<out>_<label>.png)"
@@ -276,7 +295,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(line)
     report = {"runs": [asdict(r) for r in runs], "plan_only": base, "plan_only_each": own}
     if args.json:
-        from agents.checkpoints import atomic_write_json
+        from agents.training.checkpoints import atomic_write_json
 
         atomic_write_json(args.json, report)
     return report

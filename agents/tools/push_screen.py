@@ -1,13 +1,13 @@
 """A quick push screen: survival per direction at a few impulses, on the push suite's episodes.
 
-    python -m agents.push_screen [CHECKPOINT ...] [--scenario push-sagittal|push-lateral]
+    python -m agents.tools.push_screen [CHECKPOINT ...] [--scenario push-sagittal|push-lateral]
         [--levels 15,20] [--episodes 8] [--seed 0] [--push-step 4] [--workers 2]
         [--no-plan-only] [--env-kwargs JSON|k=v ...]
 
 For trying controller settings (plan-only with ``--env-kwargs``) or checkpoints near the fall
 boundary in seconds rather than the push suite's minutes. Episode ``i`` of a level is the push
-suite's (``agents.scenarios``: 0.25 m/s forward, one 0.1 s push at the pelvis 30 % into the
-pushed step's single support, the episode ends 3 s after the push): the env seed
+suite's (:mod:`agents.evaluation.scenarios`: 0.25 m/s forward, one 0.1 s push at the pelvis
+30 % into the pushed step's single support, the episode ends 3 s after the push): the env seed
 ``episode_seed(seed, i)`` and the direction ``i mod 2``, so the screen's episodes are the
 suite's first ones at each level. Checkpoints act through the interface and controller they
 were trained with (``--env-kwargs`` on top), and plan-only runs beside them, also on a
@@ -27,6 +27,7 @@ from typing import Any
 
 import gymnasium as gym
 
+from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args
 from agents.evaluation import (
     EVAL_ENV,
     AgentSpec,
@@ -38,7 +39,8 @@ from agents.evaluation import (
     run_episode,
     unique_names,
 )
-from agents.scenarios import PUSH_DIRECTIONS, PUSH_STEP, push_scenario
+from agents.evaluation.priors import with_shared
+from agents.evaluation.scenarios import PUSH_DIRECTIONS, PUSH_STEP, push_scenario
 from lipgym.envs import make_config
 
 __all__ = ["format_screen", "screen"]
@@ -61,8 +63,7 @@ def _episode(job: tuple[AgentSpec, dict[str, Any], str, int, float, int, int]) -
     scenario = _scenario(env_kwargs, name, push_step, robot)
     _, angle = scenario.directions[index % len(scenario.directions)]
     overrides = {
-        **agent_interface(agent),
-        **env_kwargs,
+        **with_shared(agent_interface(agent), env_kwargs),
         **scenario.overrides,
         "push_impulse_range": (impulse, impulse),
         "push_angle_range": (angle, angle),
@@ -146,18 +147,21 @@ def format_screen(rows: list[dict[str, Any]]) -> str:
 
 
 def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
-    from train import parse_env_kwargs
-
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("checkpoints", nargs="*", help="run directories or model zips")
     p.add_argument("--scenario", default="push-sagittal", choices=sorted(PUSH_DIRECTIONS))
     p.add_argument("--levels", default="15,20", help="impulses (N·s), comma-separated")
-    p.add_argument("--episodes", type=int, default=8, help="per level, directions alternating")
+    p.add_argument(
+        "--episodes",
+        type=bounded_int(1, 10_000, "episodes per level"),
+        default=8,
+        help="per level, directions alternating",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--push-step", type=int, default=PUSH_STEP, help="the pushed step (1 = first)")
-    p.add_argument("--workers", type=int, default=1)
+    p.add_argument("--workers", type=bounded_int(1, 256, "worker processes"), default=1)
     p.add_argument("--no-plan-only", action="store_true", help="no baselines")
-    p.add_argument("--env-kwargs", nargs="*", default=None, help="JSON or key=value items")
+    add_env_kwargs(p)
     args = p.parse_args(argv)
     try:
         levels = tuple(float(x) for x in args.levels.split(","))
@@ -172,7 +176,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             seed=args.seed,
             push_step=args.push_step,
             workers=args.workers,
-            env_kwargs=parse_env_kwargs(args.env_kwargs),
+            env_kwargs=env_kwargs_from_args(p, args.env_kwargs, gym.spec(EVAL_ENV).kwargs),
             plan_only=not args.no_plan_only,
         )
     except ValueError as e:

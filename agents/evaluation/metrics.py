@@ -28,7 +28,7 @@ from __future__ import annotations
 import math
 from typing import Any
 
-from agents.scenarios import Scenario
+from agents.evaluation.scenarios import Scenario
 
 __all__ = ["aggregate", "impulse_at_50", "impulse_at_50_bounds", "j50_bounds"]
 

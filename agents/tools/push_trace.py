@@ -1,10 +1,10 @@
 """One push of the evaluation's push suite, traced step by step for plan-only and checkpoints.
 
-    python -m agents.push_trace [CHECKPOINT ...] [--direction left|right|forward|backward]
+    python -m agents.tools.push_trace [CHECKPOINT ...] [--direction left|right|forward|backward]
         [--impulse 8] [--episode 0] [--seed 0] [--out push_trace.png] [--json trace.json]
 
-The episode is the push suite's (``agents.scenarios``: 0.25 m/s forward, one 0.1 s push at the
-pelvis 30 % into the 4th step's single support, the episode ends 3 s after the push), with the
+The episode is the push suite's (:mod:`agents.evaluation.scenarios`: 0.25 m/s forward, one 0.1 s
+push at the pelvis 30 % into the 4th step's single support, the episode ends 3 s after it), with the
 impulse and direction given here and the env seed of episode ``--episode`` of ``--seed``; every
 agent runs it from the same seed, each through the control interface it was trained with. The
 figure shows, per agent, the top view (CoM, measured DCM ``x + ẋ/ω``, where each foot landed)
@@ -26,15 +26,14 @@ from agents.evaluation import (
     EVAL_ENV,
     AgentSpec,
     agent_interface,
-    agent_policy,
     baseline_agents,
     clear_cache,
     episode_seed,
     load_checkpoints,
-    make_env,
+    run_episode,
     unique_names,
 )
-from agents.scenarios import PUSH_DIRECTIONS, push_scenario
+from agents.evaluation.scenarios import PUSH_DIRECTIONS, push_scenario
 from lipgym.envs import make_config
 
 __all__ = ["AIRBORNE_S", "DIRECTIONS", "plot_traces", "trace_push"]
@@ -92,61 +91,54 @@ def trace_push(
 
     robot = load_model(G1) if robot is None else robot
     overrides = {**agent_interface(agent), **_scenario_overrides(direction, impulse, robot)}
-    env = make_env(EVAL_ENV, overrides, robot)
-    try:
-        predict, normalize = agent_policy(agent, env)
+    push_angle = DIRECTIONS[direction][1]
+    keys = ("t", "com", "dcm", "dcm_error", "landings", "action")
+    out: dict[str, Any] = {k: [] for k in keys}
+    airborne = [0.0, 0.0]  # s each foot has been unloaded
+    pushes: list = []
+
+    def record(env, action: np.ndarray, info: dict[str, Any]) -> None:
         u = env.unwrapped
-        push_angle = DIRECTIONS[direction][1]
-        obs, _ = env.reset(seed=episode_seed(seed, episode))
+        pushes[:] = u.pushes.history
+        if "com" not in info:  # an unstable step measures nothing
+            return
         om = u.controller.planner.config.omega  # the planner exists from the first reset
-        keys = ("t", "com", "dcm", "dcm_error", "landings", "action")
-        out: dict[str, Any] = {k: [] for k in keys}
-        airborne = [0.0, 0.0]  # s each foot has been unloaded
-        dt = u.config.control_dt
-        termination = None
-        while True:
-            x = normalize(obs) if normalize is not None else obs
-            action, _ = predict(x, deterministic=True)
-            action = np.clip(np.asarray(action, dtype=np.float64).reshape(-1), -1.0, 1.0)
-            obs, _, terminated, truncated, info = env.step(action)
-            if "com" not in info:  # an unstable step measures nothing
-                termination = info.get("termination")
-                break
-            ref, contacts, com3, vel3 = u.controller.observe(u.data)
-            t = float(info["time"])
-            dcm = com3[:2] + vel3[:2] / om
-            a = ref.pelvis_yaw + push_angle  # the push direction, world frame
-            err = dcm - ref.dcm
-            along = math.cos(a) * err[0] + math.sin(a) * err[1]
-            across = -math.sin(a) * err[0] + math.cos(a) * err[1]
-            out["t"].append(t)
-            out["com"].append(com3[:2].tolist())
-            out["dcm"].append(dcm.tolist())
-            out["dcm_error"].append([along, across])
-            out["action"].append(action.tolist())
-            for foot in (0, 1):  # a touchdown: loaded after ≥ AIRBORNE_S in the air
-                if not contacts.loaded[foot]:
-                    airborne[foot] += dt
-                    continue
-                if airborne[foot] >= AIRBORNE_S:
-                    x_, y_ = contacts.sole_centre[foot, :2].tolist()
-                    out["landings"].append([t, foot, x_, y_])
-                airborne[foot] = 0.0
-            if terminated or truncated:
-                termination = info.get("termination") if terminated else None
-                break
-        pushes = u.pushes.history
-        out["push"] = (
-            [pushes[0].t_start, pushes[0].t_start + pushes[0].duration, pushes[0].force.tolist()]
-            if pushes
-            else None
+        ref, contacts, com3, vel3 = u.controller.observe(u.data)
+        t = float(info["time"])
+        dcm = com3[:2] + vel3[:2] / om
+        a = ref.pelvis_yaw + push_angle  # the push direction, world frame
+        err = dcm - ref.dcm
+        out["t"].append(t)
+        out["com"].append(com3[:2].tolist())
+        out["dcm"].append(dcm.tolist())
+        out["dcm_error"].append(
+            [
+                math.cos(a) * err[0] + math.sin(a) * err[1],  # along the push
+                -math.sin(a) * err[0] + math.cos(a) * err[1],  # across it
+            ]
         )
-        out["termination"] = termination
-        out["steps"] = len(out["t"])
-        out["direction"], out["impulse_Ns"] = direction, float(impulse)
-        return out
-    finally:
-        env.close()
+        out["action"].append(action.tolist())
+        for foot in (0, 1):  # a touchdown: loaded after >= AIRBORNE_S in the air
+            if not contacts.loaded[foot]:
+                airborne[foot] += u.config.control_dt
+                continue
+            if airborne[foot] >= AIRBORNE_S:
+                x_, y_ = contacts.sole_centre[foot, :2].tolist()
+                out["landings"].append([t, foot, x_, y_])
+            airborne[foot] = 0.0
+
+    result = run_episode(
+        agent, EVAL_ENV, overrides, episode_seed(seed, episode), robot, on_step=record
+    )
+    out["push"] = (
+        [pushes[0].t_start, pushes[0].t_start + pushes[0].duration, pushes[0].force.tolist()]
+        if pushes
+        else None
+    )
+    out["termination"] = result["termination"]
+    out["steps"] = len(out["t"])
+    out["direction"], out["impulse_Ns"] = direction, float(impulse)
+    return out
 
 
 def plot_traces(traces: dict[str, dict[str, Any]], out: str | Path) -> Path:

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback, EvalCallback
 
-from agents.checkpoints import save_checkpoint
+from agents.training.checkpoints import save_checkpoint
 
 __all__ = [
     "AtomicCheckpointCallback",

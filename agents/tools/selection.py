@@ -11,7 +11,7 @@ The pick is the eligible candidate with the largest ``min(J50 sagittal, J50 late
 plan-only; if none is eligible, the one meeting the most clauses. Ties go to the later
 candidate, in the report's agent order (the validation scripts list checkpoints by step).
 
-    python -m agents.selection docs/results/selection/timing_validation_seed1.json
+    python -m agents.tools.selection docs/results/selection/timing_validation_seed1.json
 """
 
 from __future__ import annotations
@@ -23,8 +23,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from agents.compare import MISMATCH_MARGIN, PLAN_ONLY_NAME
-from agents.metrics import j50_bounds
+from agents.evaluation.compare import MISMATCH_MARGIN, PLAN_ONLY_NAME
+from agents.evaluation.metrics import j50_bounds
 
 __all__ = ["Candidate", "clauses", "main", "push_ratios", "select"]
 

@@ -8,8 +8,10 @@ import re
 from pathlib import Path
 from typing import Any
 
-from agents.metrics import j50_bounds
-from agents.scenarios import METRICS
+import numpy as np
+
+from agents.evaluation.metrics import j50_bounds
+from agents.evaluation.scenarios import METRICS
 
 
 def format_value(v: Any, digits: int = 3) -> str:
@@ -114,9 +116,27 @@ def write_csv(report: dict[str, Any], path: str | Path) -> None:
             )
 
 
+#: baseline names of reports written before the baselines were named by their controller preset
+_LEGACY_BASELINES = {
+    "plan-only+step-adjust": "plan-only(step-adjust)",
+    "plan-only+step-adjust(step_timing=True,timing_lateral=False)": "plan-only(step-timing)",
+    "plan-only+step-adjust(stabilizer.dcm_gain=4.0,step_timing=True,timing_lateral=False)": (
+        "plan-only(step-timing-dcm4)"
+    ),
+}
+
+
+def short_label(agent: str) -> str:
+    """A figure's label for an agent of a report: a checkpoint by its run directory (without
+    ``/final_model``), a baseline by its controller preset."""
+    agent = _LEGACY_BASELINES.get(agent, agent)
+    return agent.removesuffix("/final_model")
+
+
 def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
-    """``push_survival.png`` (survival vs impulse per agent) and ``speed_tracking.png``
-    (achieved speed and velocity RMS per commanded speed), for the scenarios that ran."""
+    """``push_survival.png`` (survival vs impulse per agent, one panel per push scenario) and
+    ``speed_tracking.png`` (achieved speed and velocity error per commanded speed), for the
+    scenarios that ran; agents by :func:`short_label`, legends below the panels."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -126,40 +146,61 @@ def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     written = []
     push = [r for r in report["results"] if "survival_curve" in r]
+    agents = list(dict.fromkeys(r["agent"] for r in report["results"]))
     if push:
         names = sorted({r["scenario"] for r in push})
-        fig, axes = plt.subplots(1, len(names), figsize=(5 * len(names), 3.6), squeeze=False)
-        for ax, name in zip(axes[0], names, strict=True):
+        fig, axes = plt.subplots(1, len(names), figsize=(5.5 * len(names), 3.6))
+        for ax, name in zip(np.atleast_1d(axes), names, strict=True):
             for r in (r for r in push if r["scenario"] == name):
                 c = r["survival_curve"]
+                color = f"C{agents.index(r['agent'])}"
+                j50 = format_result(r, "push_impulse_50_Ns")
                 ax.plot(
                     [p["impulse_Ns"] for p in c],
-                    [p["survival"] for p in c],
+                    [100 * p["survival"] for p in c],
                     "o-",
-                    label=f"{r['agent']} (50 %: {format_value(r['push_impulse_50_Ns'])} N·s)",
+                    color=color,
+                    label=f"{short_label(r['agent'])}: J50 {j50} N·s",
                 )
-            ax.axhline(0.5, color="grey", lw=0.8, ls="--")
-            ax.set(title=name, xlabel="push impulse (N·s)", ylabel="survival", ylim=(-0.05, 1.05))
-            ax.legend(fontsize=7)
+                if r.get("push_impulse_50_Ns") is not None:
+                    ax.plot(r["push_impulse_50_Ns"], 50, "x", color=color, ms=9, mew=2)
+            ax.axhline(50, color="grey", lw=0.8, ls="--")
+            ax.set(title=name, xlabel="push impulse (N·s)", ylabel="survival (%)", ylim=(-5, 105))
+            ax.grid(alpha=0.3)
+            ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), fontsize=8, frameon=False)
         fig.tight_layout()
         written.append(out / "push_survival.png")
-        fig.savefig(written[-1], dpi=120)
+        fig.savefig(written[-1], dpi=120, bbox_inches="tight")
         plt.close(fig)
     speed = [r for r in report["results"] if re.fullmatch(r"speed-[\d.]+", r["scenario"])]
     if speed:
-        fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.6))
+        fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
+        a1, a2 = axes
         for agent in dict.fromkeys(r["agent"] for r in speed):
-            rows = [r for r in speed if r["agent"] == agent]
-            v = [float(r["scenario"].split("-")[1]) for r in rows]
-            a1.plot(v, [r["speed_mps"] for r in rows], "o-", label=agent)
-            a2.plot(v, [r["vel_rms_mps"] for r in rows], "o-", label=agent)
+            rows_ = [r for r in speed if r["agent"] == agent]
+            v = [float(r["scenario"].split("-")[1]) for r in rows_]
+            color = f"C{agents.index(agent)}"
+            label = short_label(agent)
+            a1.plot(v, [r["speed_mps"] for r in rows_], "o-", color=color, label=label)
+            a2.plot(v, [r["vel_rms_mps"] for r in rows_], "o-", color=color, label=label)
         lim = max(float(r["scenario"].split("-")[1]) for r in speed)
         a1.plot([0, lim], [0, lim], color="grey", lw=0.8, ls="--", label="commanded")
         a1.set(xlabel="commanded speed (m/s)", ylabel="mean CoM speed (m/s)")
         a2.set(xlabel="commanded speed (m/s)", ylabel="stride velocity error RMS (m/s)")
-        a1.legend(fontsize=7)
+        for ax in axes:
+            ax.grid(alpha=0.3)
         fig.tight_layout()
+        handles, labels = a1.get_legend_handles_labels()
+        fig.legend(
+            handles,
+            labels,
+            loc="upper center",
+            bbox_to_anchor=(0.5, 0.0),
+            ncol=min(len(labels), 4),
+            fontsize=8,
+            frameon=False,
+        )
         written.append(out / "speed_tracking.png")
-        fig.savefig(written[-1], dpi=120)
+        fig.savefig(written[-1], dpi=120, bbox_inches="tight")
         plt.close(fig)
     return written

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 from typing import Any
 
-from agents.metrics import j50_bounds
+from agents.evaluation.metrics import j50_bounds
+from agents.evaluation.report import format_result, format_value
 from agents.plan_only import PlanOnlyAgent
-from agents.report import format_result, format_value
 
 __all__ = ["markdown_comparison", "markdown_results", "vs_plan_only"]
 
@@ -123,7 +123,8 @@ def markdown_results(report: dict[str, Any]) -> str:
 
 
 def main(argv: list[str] | None = None) -> str:
-    """``python -m agents.compare REPORT.json``: both tables of an evaluation report, Markdown."""
+    """``python -m agents.evaluation.compare REPORT.json``: both tables of an evaluation
+    report, as Markdown."""
     import argparse
     import json
 

@@ -1,13 +1,14 @@
 """Copy one checkpoint of a train.py run into a small, self-contained run directory to ship.
 
-    python -m agents.ship RUN_DIR OUT_DIR [--step final|best|N] [--max-mb 5]
+    python -m agents.tools.ship RUN_DIR OUT_DIR [--step final|best|N] [--max-mb 5]
 
 ``OUT_DIR`` gets what evaluation and the learning curves read, and nothing else:
 ``final_model.zip`` (the chosen model: the run's final model, its best one, or
 ``checkpoints/step_<N>.zip``) with its ``final_model_vecnormalize.pkl``, ``config.json`` (the
 run's, plus ``shipped_from``: the source file and its env steps), ``eval/`` (the fixed-seed
-evaluation logs) and ``tb/`` (TensorBoard). The copy is refused (``ValueError``, nothing written)
-if the model and its VecNormalize exceed ``--max-mb``.
+evaluation logs, and the training return from TensorBoard as ``eval/train_return.json``: no
+event files are shipped). The copy is refused (``ValueError``, nothing written) if the model and
+its VecNormalize exceed ``--max-mb``.
 """
 
 from __future__ import annotations
@@ -19,9 +20,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
-from agents.checkpoints import CheckpointError, atomic_write_json, vecnormalize_path
+from agents.training.checkpoints import atomic_write_json, vecnormalize_path
+from lipgym.errors import CheckpointError
 
-__all__ = ["ship"]
+__all__ = ["ship", "write_train_return"]
 
 
 def _model_path(run_dir: Path, step: str) -> Path:
@@ -36,6 +38,19 @@ def _model_path(run_dir: Path, step: str) -> Path:
     if not path.exists():
         raise CheckpointError(f"{path} does not exist")
     return path
+
+
+def write_train_return(run_dir: str | Path, out_dir: str | Path) -> Path | None:
+    """``out_dir/eval/train_return.json``: the training return (``rollout/ep_rew_mean``) of
+    ``run_dir``'s TensorBoard logs, what the learning curves draw; None without any logs."""
+    from agents.tools.curves import TRAIN_RETURN_FILE, tensorboard_scalar
+
+    steps, values = tensorboard_scalar(Path(run_dir) / "tb", "rollout/ep_rew_mean")
+    if not steps:
+        return None
+    out = Path(out_dir) / TRAIN_RETURN_FILE
+    atomic_write_json(out, {"steps": steps, "ep_rew_mean": values})
+    return out
 
 
 def ship(
@@ -61,9 +76,9 @@ def ship(
         shutil.copy2(model, tmp / "final_model.zip")
         if norm.exists():
             shutil.copy2(norm, vecnormalize_path(tmp / "final_model.zip"))
-        for sub in ("eval", "tb"):
-            if (run_dir / sub).is_dir():
-                shutil.copytree(run_dir / sub, tmp / sub)
+        if (run_dir / "eval").is_dir():
+            shutil.copytree(run_dir / "eval", tmp / "eval")
+        write_train_return(run_dir, tmp)
         saved = datetime.datetime.fromtimestamp(model.stat().st_mtime)
         shipped = {
             "path": str(model),

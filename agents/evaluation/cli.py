@@ -1,0 +1,177 @@
+"""``evaluate.py``: residual-policy checkpoints against the plan-only controller on fixed
+scenarios.
+
+    python evaluate.py [RUN_DIR_OR_CHECKPOINT ...] [--suite all|flat|speed|push|mismatch|rough,...]
+        [--episodes N] [--seed S] [--workers W] [--json out.json] [--csv out.csv] [--plot DIR]
+        [--video DIR] [--env-kwargs JSON|k=v ...] [--max-episode-steps N] [--last N]
+
+Each checkpoint (a run directory of train.py, or a model zip in one) is loaded with its
+VecNormalize frozen (``training=False``, ``norm_reward=False``), checked against the evaluation
+env (observation/action spaces: a mismatch is a :class:`lipgym.errors.CheckpointError`, exit 2)
+and its training config (``config.json`` ``env_config``) compared field by field with each
+scenario's (differences are reported, the run goes on; the fields a scenario sets itself are
+expected and not reported). The plan-only baseline (zero residual on the registered controller)
+always runs on the same scenarios and seeds. With no checkpoint given, the shipped ones under
+``checkpoints/`` are evaluated. Each checkpoint acts through the control interface it was
+trained with (``prior``, ``action`` and their scales) and on the controller it was trained on
+top of (its preset, e.g. ``step-timing-dcm4``, or any controller options away from the
+defaults), unless ``--env-kwargs`` sets them; a second baseline, plan-only on that controller,
+runs beside ``plan-only`` and is named by its preset (``plan-only(step-timing-dcm4)``), so the
+table shows what the residual adds to its own prior and what it gives over the registered
+controller (``--own-baseline`` / ``--no-own-baseline`` force it).
+
+Suites (:mod:`agents.evaluation.scenarios`): ``flat`` (the default command range of
+G1Walk-v0, 1000 steps = 20 s), ``speed`` (``speed-0.1`` … ``speed-0.6``: forward command in m/s),
+``push`` (``push-sagittal``, ``push-lateral``: 0.25 m/s forward, one 0.1 s push 30 % into the
+single support of the 4th step, the episode ends 3 s later; impulses 2–20 N·s swept with
+``--episodes`` episodes per level, alternating forward/backward or left/right), ``mismatch``
+(torso mass +20 %, friction 0.4, PD gains −20 %), ``rough`` (``terrain="rough"``).
+Episode ``i`` of every agent, scenario and level has the env seed ``episode_seed(S, i)``, so the
+comparison is paired and ``--workers W`` gives the results of ``--workers 1``. Progress
+(episodes done / total, ETA) goes to stderr.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+
+from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args
+from agents.evaluation.loading import shipped_checkpoints
+from agents.evaluation.report import print_report, write_csv, write_plots
+from agents.evaluation.runner import evaluate, write_videos
+from agents.evaluation.scenarios import EVAL_ENV, SUITES
+from agents.training.checkpoints import atomic_write_json, last_checkpoints
+from lipgym.errors import CheckpointError
+
+__all__ = ["SHIPPED_CHECKPOINTS", "build_parser", "main"]
+
+#: the repository's ``checkpoints/`` (``agents`` is installed in editable mode from the clone):
+#: evaluated when no checkpoint is given on the command line
+SHIPPED_CHECKPOINTS = Path(__file__).resolve().parents[2] / "checkpoints"
+
+
+def _suite_list(text: str) -> str:
+    names = [n.strip() for n in text.split(",")]
+    bad = [n for n in names if n not in (*SUITES, "all")]
+    if bad or not names:
+        raise argparse.ArgumentTypeError(
+            f"unknown suite(s) {bad}; known: {', '.join([*SUITES, 'all'])} (comma-separated)"
+        )
+    return ",".join(names)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="evaluate.py", description="Evaluate checkpoints against plan-only on fixed scenarios."
+    )
+    p.add_argument("checkpoints", nargs="*", help="run directories or model zips")
+    p.add_argument(
+        "--suite",
+        default="all",
+        type=_suite_list,
+        help=f"one of {', '.join([*SUITES, 'all'])}, or a comma list (push,mismatch); default: all",
+    )
+    p.add_argument(
+        "--episodes",
+        type=bounded_int(1, 10_000, "episodes per scenario"),
+        default=20,
+        help="per scenario (per push level), 1-10000; default 20",
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument(
+        "--workers",
+        type=bounded_int(1, 256, "worker processes"),
+        default=os.cpu_count() or 1,
+        help="parallel processes (fork), 1-256; default: the CPU count",
+    )
+    p.add_argument("--json", help="write the report here")
+    p.add_argument("--csv", help="write the result table here")
+    p.add_argument("--plot", help="write plots into this directory")
+    p.add_argument("--video", help="write one mp4 per agent and scenario into this directory")
+    add_env_kwargs(p)
+    p.add_argument(
+        "--max-episode-steps",
+        type=bounded_int(1, None, "env steps"),
+        default=None,
+        help="cap every episode's length (quick checks)",
+    )
+    own = p.add_mutually_exclusive_group()
+    own.add_argument(
+        "--own-baseline",
+        "--step-adjust-baseline",
+        dest="own_baseline",
+        action="store_true",
+        default=None,
+        help="also run plan-only on each checkpoint's own controller (its preset; default: "
+        "when it differs from the shared one)",
+    )
+    own.add_argument(
+        "--no-own-baseline",
+        "--no-step-adjust-baseline",
+        dest="own_baseline",
+        action="store_false",
+        help="never run plan-only on the checkpoints' own controller",
+    )
+    p.add_argument(
+        "--last",
+        type=bounded_int(1, None, "checkpoints per run"),
+        default=None,
+        metavar="N",
+        help="each run directory given stands for its last N periodic checkpoints "
+        "(checkpoints/step_<n>.zip), e.g. the candidates of a selection rule",
+    )
+    p.add_argument("--quiet", action="store_true", help="no table, no progress")
+    return p
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """Parse ``argv``, run the evaluation, print and write its outputs; the report."""
+    p = build_parser()
+    args = p.parse_args(argv)
+    env_kwargs = env_kwargs_from_args(p, args.env_kwargs, gym.spec(EVAL_ENV).kwargs)
+    ckpts = args.checkpoints or shipped_checkpoints(SHIPPED_CHECKPOINTS)
+    if args.last is not None:
+        ckpts = [
+            c
+            for path in ckpts
+            for c in (last_checkpoints(path, args.last) if Path(path).is_dir() else [path])
+        ]
+    report = evaluate(
+        ckpts,
+        suite=args.suite,
+        episodes=args.episodes,
+        seed=args.seed,
+        workers=args.workers,
+        env_kwargs=env_kwargs,
+        max_episode_steps=args.max_episode_steps,
+        own_baseline=args.own_baseline,
+        progress=not args.quiet,
+    )
+    if not args.quiet:
+        print_report(report)
+    if args.json:
+        atomic_write_json(args.json, report)
+    if args.csv:
+        write_csv(report, args.csv)
+    if args.plot:
+        for path in write_plots(report, args.plot):
+            print(f"wrote {path}")
+    if args.video:
+        for path in write_videos(report, args.video):
+            print(f"wrote {path}")
+    return report
+
+
+def run(argv: list[str] | None = None) -> None:
+    """``main`` with a :class:`CheckpointError` as a one-line error and exit status 2."""
+    try:
+        main(argv)
+    except CheckpointError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)

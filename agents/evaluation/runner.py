@@ -1,0 +1,276 @@
+"""The evaluation run: every agent on every scenario's episodes, in worker processes.
+
+Episode ``i`` of every agent, scenario and push level uses the env seed ``episode_seed(S, i)``
+and a fresh env, so ``workers=W`` (forked processes, each loading its own model) gives results
+identical to ``workers=1``, and the order the episodes finish in does not matter.
+"""
+
+from __future__ import annotations
+
+import re
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from agents.evaluation.compare import vs_plan_only
+from agents.evaluation.configs import config_as_json, config_diff, dotted
+from agents.evaluation.episode import make_env, run_episode
+from agents.evaluation.loading import clear_cache, init_worker, load_checkpoints
+from agents.evaluation.metrics import aggregate
+from agents.evaluation.priors import agent_interface, baseline_agents, with_shared
+from agents.evaluation.scenarios import EVAL_ENV, Scenario, build_suite, episode_seed
+from agents.evaluation.specs import AgentSpec, unique_names
+from agents.versions import versions
+from lipgym.envs import make_config
+from lipgym.robots import G1, load_model
+
+__all__ = ["episode_overrides", "evaluate", "mismatches", "write_videos"]
+
+_STATE: dict[str, Any] = {}  # set before the workers fork: robot, agents, scenarios, overrides
+
+
+def episode_overrides(
+    scenario: Scenario, level: int | None, index: int, agent: AgentSpec | None = None
+) -> dict[str, Any]:
+    """The agent's control interface, then the user's env kwargs, then the scenario's
+    overrides, then the episode-length cap."""
+    out = {
+        **with_shared(agent_interface(agent), _STATE["env_kwargs"]),
+        **scenario.episode_overrides(level, index),
+    }
+    cap = _STATE["max_steps"]
+    if cap is not None:
+        out["max_episode_steps"] = min(out.get("max_episode_steps", cap), cap)
+    return out
+
+
+def _run_job(job: tuple[int, int, int | None, int]) -> dict[str, Any]:
+    a, s, level, index = job
+    scenario: Scenario = _STATE["scenarios"][s]
+    agent = _STATE["agents"][a]
+    rec = run_episode(
+        agent,
+        scenario.env_id,
+        episode_overrides(scenario, level, index, agent),
+        episode_seed(_STATE["seed"], index),
+        robot=_STATE["robot"],
+    )
+    return {**rec, "agent": a, "scenario": s, "level": level, "index": index}
+
+
+class _Progress:
+    """``episodes done / total``, elapsed and ETA on stderr, at most every ``every_s``."""
+
+    def __init__(self, total: int, enabled: bool, every_s: float = 5.0) -> None:
+        self.total, self.enabled, self.every_s = total, enabled and total > 0, every_s
+        self.done, self.t0, self.last = 0, time.perf_counter(), -float("inf")
+
+    def step(self) -> None:
+        self.done += 1
+        now = time.perf_counter()
+        if not self.enabled or (now - self.last < self.every_s and self.done < self.total):
+            return
+        self.last = now
+        elapsed = now - self.t0
+        eta = elapsed / self.done * (self.total - self.done)
+        print(
+            f"evaluate: {self.done}/{self.total} episodes, {elapsed:.0f} s, ETA {eta:.0f} s",
+            file=sys.stderr,
+            flush=True,
+        )
+
+
+def _run_jobs(jobs: list, workers: int, progress: bool) -> list[dict[str, Any]]:
+    import multiprocessing
+
+    import torch
+
+    bar = _Progress(len(jobs), progress)
+    out = []
+    if workers <= 1:
+        threads = torch.get_num_threads()
+        torch.set_num_threads(1)  # as in the workers: the same floating-point results
+        try:
+            clear_cache()
+            for j in jobs:
+                out.append(_run_job(j))
+                bar.step()
+            return out
+        finally:
+            torch.set_num_threads(threads)
+    with multiprocessing.get_context("fork").Pool(workers, initializer=init_worker) as pool:
+        for rec in pool.imap_unordered(_run_job, jobs, chunksize=1):
+            out.append(rec)
+            bar.step()
+    return out
+
+
+def _skip_reason(scenario: Scenario) -> str | None:
+    """Why an optional scenario cannot run here (None: it can)."""
+    try:
+        env = make_env(scenario.env_id, episode_overrides(scenario, 0, 0), _STATE["robot"])
+        try:
+            env.reset(seed=0)
+            cfg = env.unwrapped.config
+            if cfg.perturbation.terrain == "rough" and env.unwrapped.model.nhfield == 0:
+                return (
+                    "terrain='rough' is accepted by the config but not implemented: the env "
+                    "builds no heightfield (model.nhfield == 0), it would walk on flat ground"
+                )
+        finally:
+            env.close()
+    except (NotImplementedError, ValueError) as exc:
+        return f"{type(exc).__name__}: {exc}"
+    return None
+
+
+def mismatches(agent: AgentSpec, scenarios: list[Scenario]) -> list[dict[str, Any]]:
+    """The agent's training config vs each scenario's, grouped: ``[{field, trained, evaluated,
+    scenarios}]``; fields a scenario (or ``max_episode_steps``) sets are not compared."""
+    if agent.env_config is None:
+        return []
+    grouped: dict[tuple, dict[str, Any]] = {}
+    for sc in scenarios:
+        own = sc.episode_overrides(0 if sc.levels else None, 0)
+        exempt = {dotted(k) for k in own}
+        if _STATE["max_steps"] is not None:
+            exempt.add("max_episode_steps")
+        kwargs = {**(gym.spec(sc.env_id).kwargs or {}), **episode_overrides(sc, 0, 0, agent)}
+        diffs = config_diff(agent.env_config, config_as_json(make_config(None, **kwargs)), exempt)
+        if agent.env and agent.env != sc.env_id:
+            diffs.insert(0, {"field": "env", "trained": agent.env, "evaluated": sc.env_id})
+        for d in diffs:
+            key = (d["field"], repr(d["trained"]), repr(d["evaluated"]))
+            grouped.setdefault(key, {**d, "scenarios": []})["scenarios"].append(sc.name)
+    return list(grouped.values())
+
+
+def evaluate(
+    checkpoints: list[str | Path],
+    suite: str = "flat",
+    episodes: int = 10,
+    seed: int = 0,
+    workers: int = 1,
+    env_kwargs: dict[str, Any] | None = None,
+    max_episode_steps: int | None = None,
+    own_baseline: bool | None = None,
+    progress: bool = False,
+) -> dict[str, Any]:
+    """Run the evaluation; the report (the JSON layout).
+
+    Args:
+        checkpoints: run directories or model zips; plan-only always runs beside them.
+        suite: a suite name, ``"all"``, or a comma list (:data:`SUITES`).
+        episodes: per scenario (per push level), >= 1.
+        seed: the base seed of the episodes' env seeds.
+        workers: processes (fork), >= 1.
+        env_kwargs: env options for every agent (reported where they differ from a
+            checkpoint's training config).
+        max_episode_steps: caps every scenario's episode length (quick checks).
+        own_baseline: also run plan-only on each checkpoint's own controller; None: when a
+            checkpoint acts on another controller than the shared one
+            (:func:`agents.evaluation.priors.baseline_agents`).
+        progress: print episodes done / total and the ETA to stderr while it runs.
+    """
+    for name, value in (("episodes", episodes), ("workers", workers)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
+    t0 = time.perf_counter()
+    robot = load_model(G1)
+    _STATE.update(
+        robot=robot, seed=int(seed), env_kwargs=dict(env_kwargs or {}), max_steps=max_episode_steps
+    )
+    base_kwargs = {**(gym.spec(EVAL_ENV).kwargs or {}), **_STATE["env_kwargs"]}
+    base = make_config(None, **base_kwargs)
+    torso = robot.model.body("torso_link").id
+    scenarios = [
+        sc
+        for name in suite.split(",")
+        for sc in build_suite(
+            name.strip(),
+            base,
+            torso_mass=float(robot.model.body_mass[torso]),
+            friction=float(robot.model.geom_friction[robot.floor_geom_id, 0]),
+            physics_dt=float(robot.model.opt.timestep),
+        )
+    ]
+    _STATE["scenarios"] = scenarios
+    loaded, interfaces = load_checkpoints(checkpoints, robot, _STATE["env_kwargs"])
+    agents = unique_names(baseline_agents(interfaces, _STATE["env_kwargs"], own_baseline) + loaded)
+    _STATE["agents"] = agents
+    skipped = {}
+    for sc in scenarios:
+        reason = _skip_reason(sc) if sc.optional else None
+        if reason:
+            skipped[sc.name] = reason
+    live = [i for i, sc in enumerate(scenarios) if sc.name not in skipped]
+    jobs = [
+        (a, s, level, i)
+        for s in live
+        for a in range(len(agents))
+        for level in (range(len(scenarios[s].levels)) if scenarios[s].levels else [None])
+        for i in range(episodes)
+    ]
+    records = _run_jobs(jobs, workers, progress)
+    results = []
+    for s in live:
+        for a, agent in enumerate(agents):
+            eps = [r for r in records if r["agent"] == a and r["scenario"] == s]
+            results.append(
+                {"agent": agent.name, "scenario": scenarios[s].name, **aggregate(eps, scenarios[s])}
+            )
+    report = {
+        "results": results,
+        "suite": suite,
+        "seed": int(seed),
+        "episodes_per_scenario": episodes,
+        "episode_seeds": [episode_seed(seed, i) for i in range(episodes)],
+        "workers": workers,
+        "env_kwargs": _STATE["env_kwargs"],
+        "max_episode_steps": max_episode_steps,
+        "agents": [{**a.describe(), "interface": agent_interface(a)} for a in agents],
+        "config_mismatches": {
+            a.name: mismatches(a, [scenarios[s] for s in live]) for a in agents if a.path
+        },
+        "scenarios": [sc.describe() for sc in scenarios],
+        "skipped": [{"scenario": k, "reason": v} for k, v in skipped.items()],
+        "versions": versions(),
+        "wall_s": time.perf_counter() - t0,
+    }
+    report["vs_plan_only"] = vs_plan_only(report)
+    return report
+
+
+def write_videos(report: dict[str, Any], out: str | Path, fps: int = 25) -> list[Path]:
+    """One episode (episode 0; the middle impulse level of a push sweep) per agent and scenario
+    of the last :func:`evaluate` run, rendered in ``rgb_array`` mode at ``fps`` (every
+    50/fps-th env step), as mp4."""
+    import imageio.v3 as iio
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    written = []
+    by_name = {sc.name: sc for sc in _STATE["scenarios"]}
+    done = {r["scenario"] for r in report["results"]}
+    for sc in (by_name[n] for n in by_name if n in done):
+        level = len(sc.levels) // 2 if sc.levels else None
+        for agent in _STATE["agents"]:
+            frames: list = []
+            overrides = episode_overrides(sc, level, 0, agent)
+            run_episode(
+                agent,
+                sc.env_id,
+                overrides,
+                episode_seed(_STATE["seed"], 0),
+                robot=_STATE["robot"],
+                frames=frames,
+                frame_every=max(1, round(50 / fps)),
+            )
+            stem = re.sub(r"[^A-Za-z0-9._+-]+", "_", f"{agent.name}_{sc.name}")
+            written.append(out / f"{stem}.mp4")
+            iio.imwrite(written[-1], np.stack(frames), fps=fps, codec="libx264")
+    return written

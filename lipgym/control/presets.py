@@ -1,0 +1,73 @@
+"""Named controller presets: the analytical controller a policy acts on, as one config value.
+
+``gym.make("lipgym/G1Walk-v0", controller="step-timing-dcm4")`` (or ``--env-kwargs
+controller=step-timing-dcm4`` on the command line) gives that controller; dotted options such as
+``controller.stabilizer.dcm_gain=5.0`` apply on top of the preset. Every preset has its own
+registered env ids (:data:`lipgym.envs.ENV_IDS`).
+
+=====================  ==================================================================
+preset                 the controller
+=====================  ==================================================================
+``registered``         as registered: no step adjustment, DCM feedback gain 3
+``step-adjust``        the online capture-point step adjustment on
+                       (``step_adjust.enabled``)
+``step-timing``        ``step-adjust`` plus step timing along the heading (a step beyond its
+                       limits lands sooner: ``step_adjust.step_timing``,
+                       ``step_adjust.timing_lateral=False``)
+``step-timing-dcm4``   ``step-timing`` with DCM feedback gain 4 (``stabilizer.dcm_gain``)
+=====================  ==================================================================
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from lipgym.control.controller import ControllerConfig
+from lipgym.control.stabilizer import StabilizerConfig
+from lipgym.control.step_adjust import StepAdjustConfig
+from lipgym.errors import ConfigError
+
+__all__ = ["CONTROLLER_PRESETS", "DEFAULT_PRESET", "controller_preset", "preset_name"]
+
+DEFAULT_PRESET = "registered"
+
+_STEP_ADJUST = StepAdjustConfig(enabled=True)
+_STEP_TIMING = dataclasses.replace(_STEP_ADJUST, step_timing=True, timing_lateral=False)
+
+#: preset name → the controller's config (see the module docstring's table)
+CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
+    DEFAULT_PRESET: ControllerConfig(),
+    "step-adjust": ControllerConfig(step_adjust=_STEP_ADJUST),
+    "step-timing": ControllerConfig(step_adjust=_STEP_TIMING),
+    "step-timing-dcm4": ControllerConfig(
+        step_adjust=_STEP_TIMING, stabilizer=StabilizerConfig(dcm_gain=4.0)
+    ),
+}
+
+
+def controller_preset(name: str) -> ControllerConfig:
+    """The controller config of preset ``name``; :class:`ConfigError` naming the presets."""
+    if name not in CONTROLLER_PRESETS:
+        raise ConfigError(
+            f"controller preset must be one of {sorted(CONTROLLER_PRESETS)}, got {name!r}"
+        )
+    return CONTROLLER_PRESETS[name]
+
+
+def preset_name(config: ControllerConfig | dict[str, Any]) -> str | None:
+    """The preset a controller config is (a :class:`ControllerConfig` or its ``asdict`` /
+    JSON form, lists for tuples); None where it matches none."""
+    as_dict = config if isinstance(config, dict) else dataclasses.asdict(config)
+    for name, preset in CONTROLLER_PRESETS.items():
+        if _same(as_dict, dataclasses.asdict(preset)):
+            return name
+    return None
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, dict) and isinstance(b, dict):
+        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
+    if isinstance(a, list | tuple) and isinstance(b, list | tuple):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
+    return a == b

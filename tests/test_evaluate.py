@@ -1,0 +1,291 @@
+"""evaluate.py's library end to end: a checkpoint against plan-only, the interface and the
+controller it acts through, worker determinism, bad checkpoints and bad options.
+
+The training run is the session's (``trained_run`` in conftest.py); evaluations use short
+episodes (``--max-episode-steps``: 40–150 env steps = 0.8–3 s) to stay fast.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import zipfile
+
+import pytest
+from runtools import copy_run, untrained_run
+
+from agents.evaluation import (
+    EVAL_ENV,
+    METRICS,
+    Scenario,
+    impulse_at_50,
+    impulse_at_50_bounds,
+    make_env,
+    runner,
+)
+from agents.evaluation import cli as evaluate_cli
+from lipgym.errors import CheckpointError
+
+
+def test_train_then_evaluate_flat(trained_run, tmp_path):
+    for name in ("checkpoints/step_2048", "final_model"):
+        assert (trained_run / f"{name}.zip").is_file()
+        assert (trained_run / f"{name}_vecnormalize.pkl").is_file()
+    cfg = json.loads((trained_run / "config.json").read_text())
+    assert cfg["num_timesteps"] == 2048
+    out = tmp_path / "eval.json"
+    evaluate_cli.main(
+        [str(trained_run), "--suite", "flat", "--episodes", "2", "--max-episode-steps", "50",
+         "--json", str(out), "--csv", str(tmp_path / "eval.csv"), "--quiet"]
+    )  # fmt: skip
+    report = json.loads(out.read_text())
+    agents = [r["agent"] for r in report["results"]]
+    assert agents == ["plan-only", "run"]
+    for r in report["results"]:
+        assert r["scenario"] == "flat" and r["episodes"] == 2
+        assert set(METRICS) <= set(r)
+        assert r["push_impulse_50_Ns"] is None  # not a push scenario
+        for k in set(METRICS) - {"push_impulse_50_Ns"}:
+            assert isinstance(r[k], float | int) and math.isfinite(r[k]), k
+        assert r["survival_rate"] == 1.0 and r["distance_m"] > 0.02
+    assert report["results"][0]["mean_abs_residual"] == 0.0
+    assert report["results"][1]["mean_abs_residual"] > 0.0
+    # trained on the evaluation's config; the episode-length cap is not a mismatch
+    assert report["config_mismatches"] == {"run": []}
+    assert report["suite"] == "flat" and report["seed"] == 0 and "versions" in report
+    assert len((tmp_path / "eval.csv").read_text().splitlines()) == 3
+
+
+def test_checkpoint_acts_through_its_training_interface(trained_run, tmp_path):
+    run = copy_run(trained_run, tmp_path / "scratch")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    cfg["env_config"]["prior"] = "none"  # as if trained from scratch
+    cfg_path.write_text(json.dumps(cfg))
+    report = runner.evaluate([run], suite="flat", episodes=1, max_episode_steps=60)
+    assert report["agents"][0]["interface"] == {}
+    assert report["agents"][1]["interface"]["prior"] == "none"
+    assert report["config_mismatches"] == {"scratch": []}
+    plan, scratch = report["results"]
+    assert plan["distance_m"] > 0.05  # walks (the start transfer is 0.6 s of the 1.2 s)
+    assert abs(scratch["distance_m"]) < 0.5 * plan["distance_m"]  # nominal pose: stands
+
+
+def test_checkpoint_on_the_step_adjustment_gets_its_controller_and_baseline(trained_run, tmp_path):
+    """Trained on top of the step adjustment: it acts with it, and plan-only on its preset runs."""
+    run = copy_run(trained_run, tmp_path / "sa")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    cfg["env_config"]["controller"]["step_adjust"]["enabled"] = True
+    cfg_path.write_text(json.dumps(cfg))
+    report = runner.evaluate([run], suite="flat", episodes=1, max_episode_steps=60)
+    names = [a["name"] for a in report["agents"]]
+    assert names == ["plan-only", "plan-only(step-adjust)", "sa"]
+    assert [a["preset"] for a in report["agents"]] == ["registered", "step-adjust", "step-adjust"]
+    assert report["agents"][0]["interface"] == {}
+    assert report["agents"][1]["interface"] == {"controller.step_adjust.enabled": True}
+    assert report["agents"][2]["interface"]["controller.step_adjust.enabled"] is True
+    assert report["config_mismatches"] == {"sa": []}
+    assert [r["agent"] for r in report["results"]] == names
+    # the episodes are built with the agent's controller
+    sc = runner._STATE["scenarios"][0]
+    for agent, on in zip(runner._STATE["agents"], (False, True, True), strict=True):
+        env = make_env(EVAL_ENV, runner.episode_overrides(sc, None, 0, agent))
+        assert env.unwrapped.config.controller.step_adjust.enabled is on
+        env.close()
+    # --env-kwargs turn it on for every agent: no second baseline
+    report = runner.evaluate(
+        [run], suite="flat", episodes=1, max_episode_steps=20,
+        env_kwargs={"controller.step_adjust.enabled": True},
+    )  # fmt: skip
+    assert [a["name"] for a in report["agents"]] == ["plan-only", "sa"]
+    assert report["agents"][0]["interface"] == {}
+
+
+def test_checkpoint_on_the_step_timing_gets_it_and_its_baseline(trained_run, tmp_path):
+    """Every step-adjust setting a checkpoint trained with is part of its prior, and of the
+    baseline beside it; settings at their defaults are not carried."""
+    run = copy_run(trained_run, tmp_path / "st")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    sa = cfg["env_config"]["controller"]["step_adjust"]
+    sa.update(enabled=True, step_timing=True, timing_lateral=False)
+    cfg_path.write_text(json.dumps(cfg))
+    report = runner.evaluate([run], suite="flat", episodes=1, max_episode_steps=20)
+    names = [a["name"] for a in report["agents"]]
+    base = "plan-only(step-timing)"  # the preset's name
+    assert names == ["plan-only", base, "st"]
+    want = {
+        "controller.step_adjust.enabled": True,
+        "controller.step_adjust.step_timing": True,
+        "controller.step_adjust.timing_lateral": False,
+    }
+    assert report["agents"][1]["interface"] == want
+    assert {k: v for k, v in report["agents"][2]["interface"].items() if k in want} == want
+    assert report["config_mismatches"] == {"st": []}
+    sc = runner._STATE["scenarios"][0]
+    for agent, on in zip(runner._STATE["agents"], (False, True, True), strict=True):
+        env = make_env(EVAL_ENV, runner.episode_overrides(sc, None, 0, agent))
+        sa_cfg = env.unwrapped.config.controller.step_adjust
+        assert (sa_cfg.enabled, sa_cfg.step_timing, sa_cfg.timing_lateral) == (on, on, not on)
+        env.close()
+
+
+def test_checkpoint_on_other_controller_settings_gets_them_and_its_baseline(trained_run, tmp_path):
+    """Any controller option a checkpoint trained with (here a stabilizer gain) is part of its
+    prior: it acts with it, and so does the plan-only baseline beside it."""
+    run = copy_run(trained_run, tmp_path / "gain")
+    cfg_path = run / "config.json"
+    cfg = json.loads(cfg_path.read_text())
+    cfg["env_config"]["controller"]["stabilizer"]["dcm_gain"] = 4.0
+    cfg_path.write_text(json.dumps(cfg))
+    report = runner.evaluate([run], suite="flat", episodes=1, max_episode_steps=20)
+    names = [a["name"] for a in report["agents"]]
+    assert names == ["plan-only", "plan-only(stabilizer.dcm_gain=4.0)", "gain"]
+    assert report["agents"][1]["interface"] == {"controller.stabilizer.dcm_gain": 4.0}
+    assert report["config_mismatches"] == {"gain": []}
+    sc = runner._STATE["scenarios"][0]
+    for agent, gain in zip(runner._STATE["agents"], (3.0, 4.0, 4.0), strict=True):
+        env = make_env(EVAL_ENV, runner.episode_overrides(sc, None, 0, agent))
+        assert env.unwrapped.config.controller.stabilizer.dcm_gain == gain
+        env.close()
+
+
+def test_baseline_names_are_the_controller_presets():
+    """A baseline is named by its controller's preset; by its options where it matches none;
+    what --env-kwargs set for every agent is no one's own controller."""
+    from agents.evaluation import STEP_ADJUST, baseline_agents
+
+    timing = {"controller.step_adjust.step_timing": True}
+    lateral = {"controller.step_adjust.timing_lateral": False}
+    gain = {"controller.stabilizer.dcm_gain": 4.0}
+    dcm4 = {STEP_ADJUST: True, **timing, **lateral, **gain}
+    agents = baseline_agents([dcm4, {}])
+    assert [a.name for a in agents] == ["plan-only", "plan-only(step-timing-dcm4)"]
+    assert [a.preset for a in agents] == ["registered", "step-timing-dcm4"]
+    (_, custom) = baseline_agents([{STEP_ADJUST: True, **timing}])  # lateral timing: no preset
+    assert custom.name == "plan-only(step_adjust.enabled=True,step_adjust.step_timing=True)"
+    assert custom.preset is None
+    shared = {STEP_ADJUST: True, **gain}
+    names = [a.name for a in baseline_agents([{**shared, **timing, **lateral}], shared)]
+    assert names == ["plan-only", "plan-only(step-timing-dcm4)"]  # the controller it runs
+    assert [a.name for a in baseline_agents([shared], shared)] == ["plan-only"]
+    assert [a.name for a in baseline_agents([dcm4], own_controller=False)] == ["plan-only"]
+
+
+def test_a_preset_given_for_every_agent_replaces_their_own_controller():
+    """--env-kwargs controller=<preset> sets every agent's whole controller: a checkpoint's own
+    controller options do not apply on top of it, and no second baseline runs."""
+    from agents.evaluation import STEP_ADJUST, baseline_agents
+    from agents.evaluation.priors import with_shared
+
+    own = {STEP_ADJUST: True, "controller.stabilizer.dcm_gain": 4.0, "action": "plan"}
+    merged = with_shared(own, {"controller": "step-adjust"})
+    assert merged == {"action": "plan", "controller": "step-adjust"}
+    assert [a.name for a in baseline_agents([merged], {"controller": "step-adjust"})] == [
+        "plan-only"
+    ]
+    assert with_shared(own, {"controller.stabilizer.dcm_gain": 5.0}) == {
+        **own,
+        "controller.stabilizer.dcm_gain": 5.0,
+    }
+
+
+def test_workers_give_identical_results(trained_run):
+    kw = dict(suite="flat", episodes=3, seed=7, max_episode_steps=40)
+    one = runner.evaluate([trained_run], workers=1, **kw)
+    two = runner.evaluate([trained_run], workers=2, **kw)
+    assert one["results"] == two["results"]
+    assert [r["agent"] for r in one["results"]] == ["plan-only", "run"]
+
+
+def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
+    run = copy_run(trained_run, tmp_path / "corrupt")
+    zpath = run / "final_model.zip"
+    data = zpath.read_bytes()
+    with zipfile.ZipFile(zpath) as zf:  # inside policy.pth: the end record left is that of
+        cut = zf.getinfo("policy.pth").header_offset + 100  # pytorch_variables.pth (a zip too)
+    for size in (len(data) // 2, cut):
+        zpath.write_bytes(data[:size])
+        with pytest.raises(CheckpointError, match=re.escape(f"{zpath}")):
+            runner.evaluate([run], episodes=1, max_episode_steps=5)
+    run2 = copy_run(trained_run, tmp_path / "corrupt_norm")
+    npath = run2 / "final_model_vecnormalize.pkl"
+    npath.write_bytes(npath.read_bytes()[:100])
+    with pytest.raises(CheckpointError, match=re.escape(f"{npath}")):
+        runner.evaluate([run2], episodes=1, max_episode_steps=5)
+
+
+def test_action_size_mismatch_and_config_diff(tmp_path):
+    run = untrained_run(
+        tmp_path / "plan", {"action": "plan", "plan_zmp_scale": 0.03, "obs_noise": 0.5}
+    )
+    # forcing another action than the training's: the spaces do not fit
+    with pytest.raises(CheckpointError, match=r"final_model.zip.*action_space \(4,\).*\(12,\)"):
+        runner.evaluate([run], episodes=1, max_episode_steps=5, env_kwargs={"action": "joint"})
+    # by default it acts through its training interface (action, scales); what still differs is
+    # reported field by field, and what the push scenarios set themselves (push, impulses,
+    # ranges, length) is not
+    report = runner.evaluate([run], suite="push", episodes=1, max_episode_steps=3)
+    assert report["agents"][1]["interface"]["plan_zmp_scale"] == 0.03
+    (diff,) = report["config_mismatches"]["plan"]
+    assert diff["field"] == "obs_noise"
+    assert (diff["trained"], diff["evaluated"]) == (0.5, 0.0)
+    assert diff["scenarios"] == ["push-sagittal", "push-lateral"]
+    assert len(report["results"]) == 4
+
+
+def test_untrained_policy_walks_like_plan_only(tmp_path):
+    run = untrained_run(tmp_path / "fresh", {})
+    report = runner.evaluate([run], suite="flat", episodes=3, max_episode_steps=150)
+    base, fresh = report["results"]
+    assert fresh["mean_abs_residual"] < 0.05
+    assert fresh["survival_rate"] == base["survival_rate"] == 1.0
+    assert abs(fresh["distance_m"] - base["distance_m"]) <= 0.1 * base["distance_m"]
+
+
+def test_unavailable_optional_scenario_is_skipped(monkeypatch):
+    def suite(name, *args, **kwargs):
+        return [Scenario("flat"), Scenario("rough", overrides={"terrain": "lava"}, optional=True)]
+
+    monkeypatch.setattr(runner, "build_suite", suite)
+    report = runner.evaluate([], suite="all", episodes=1, max_episode_steps=5)
+    assert [r["scenario"] for r in report["results"]] == ["flat"]
+    (skip,) = report["skipped"]
+    assert skip["scenario"] == "rough" and "ConfigError" in skip["reason"]
+
+
+def test_impulse_at_50_interpolates():
+    curve = [{"impulse_Ns": j, "survival": s} for j, s in ((2, 1.0), (4, 0.75), (6, 0.25))]
+    assert impulse_at_50(curve) == pytest.approx(5.0)
+    assert impulse_at_50(curve[:2]) is None  # never below 50 %
+    assert impulse_at_50([{"impulse_Ns": 2, "survival": 0.0}]) is None  # below from the start
+    # the bounds tell the two None apart
+    assert impulse_at_50_bounds(curve) == (pytest.approx(5.0), pytest.approx(5.0))
+    assert impulse_at_50_bounds(curve[:2]) == (4.0, None)
+    assert impulse_at_50_bounds([{"impulse_Ns": 2, "survival": 0.0}]) == (0.0, 2.0)
+    assert impulse_at_50_bounds([]) is None
+
+
+def test_push_j50_by_direction():
+    """Right survives up to 12 N·s, left only 2: pooled J50 12 (a 50 % plateau), by side 12 / 2."""
+    from agents.evaluation import aggregate
+
+    levels = (2.0, 6.0, 12.0, 15.0)
+    sc = Scenario("push-lateral", levels=levels, directions=(("left", 1.6), ("right", -1.6)))
+    zero = dict.fromkeys(
+        ("distance_m", "vel_sq", "n_vel", "com_sq", "n_com", "zmp_sq", "n_zmp", "energy_J",
+         "abs_action", "n_action", "mass_g_N"), 0.0,
+    )  # fmt: skip
+    eps = [
+        {**zero, "time_s": 1.0, "steps": 10, "termination": None, "push_delivered_Ns": j,
+         "level": li, "index": i, "survived": (j <= 2.0) if i % 2 == 0 else (j <= 12.0)}
+        for li, j in enumerate(levels)
+        for i in range(4)
+    ]  # fmt: skip
+    out = aggregate(eps, sc)
+    assert out["push_impulse_50_Ns"] == pytest.approx(12.0)
+    by_dir = out["push_impulse_50_by_direction_Ns"]
+    assert by_dir["right"] == pytest.approx(12.0 + 0.5 / 1.0 * 3.0)  # 1.0 at 12, 0.0 at 15
+    assert by_dir["left"] == pytest.approx(2.0 + 0.5 / 1.0 * 4.0)
