@@ -8,10 +8,17 @@ named before the colon).
 __version__ = "0.1.0"
 
 
+#: the packages the envs need beyond the math layer's numpy/scipy: without them ``import lipgym``
+#: still gives ``lipgym.lip`` and ``lipgym.gait``, and registers no env
+_ENV_DEPENDENCIES = ("gymnasium", "mujoco")
+
+
 def _register() -> None:
     try:
         from lipgym.envs import register_envs
-    except ImportError:  # a layer below the envs is used without gymnasium/mujoco
+    except ModuleNotFoundError as exc:  # only a missing env dependency; a real bug raises
+        if exc.name not in _ENV_DEPENDENCIES:
+            raise
         return
     register_envs()
 

@@ -9,6 +9,11 @@ from __future__ import annotations
 import itertools
 import json
 import math
+import os
+import shutil
+import signal
+import threading
+import time
 from pathlib import Path
 
 import gymnasium as gym
@@ -20,6 +25,8 @@ from agents.evaluation import EVAL_ENV, PLAN_ONLY
 from agents.evaluation import cli as evaluate_cli
 from agents.training import cli as train_cli
 from agents.training.checkpoints import ALGOS, atomic_write_json
+
+pytestmark = pytest.mark.slow  # training runs
 
 
 def test_learning_curves_start_at_plan_only(trained_run, tmp_path):
@@ -192,24 +199,115 @@ def test_warm_start_hybrid_acts_as_its_joint_source(trained_run, tmp_path):
         action_index_map("hybrid", "joint")
 
 
+def _when_running(run: Path, then, timeout_s: float = 240.0) -> threading.Thread:
+    """A thread that waits for the run's "training started" signal (``status: "running"`` in
+    its config.json, written just before ``learn()``), then calls ``then``."""
+
+    def wait() -> None:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            try:
+                if json.loads((run / "config.json").read_text()).get("status") == "running":
+                    then()
+                    return
+            except (OSError, ValueError):
+                pass  # not written yet
+            time.sleep(0.05)
+
+    thread = threading.Thread(target=wait, daemon=True)
+    thread.start()
+    return thread
+
+
 def test_sigterm_saves_a_final_checkpoint(tmp_path):
     """A SIGTERM during training ends it as Ctrl-C does: final model, steps and wall time."""
-    import os
-    import signal
-    import threading
-
     run = tmp_path / "run"
-    args = train_args(1_000_000)
-    timer = threading.Timer(6.0, os.kill, (os.getpid(), signal.SIGTERM))
-    timer.start()
-    try:
-        train_cli.main([*args, "--run-dir", str(run)])
-    finally:
-        timer.cancel()
+
+    def term() -> None:
+        time.sleep(1.0)  # into the first rollout (an env step takes a few ms)
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    thread = _when_running(run, term)
+    train_cli.main([*train_args(1_000_000), "--run-dir", str(run)])
+    thread.join(timeout=5)
     cfg = json.loads((run / "config.json").read_text())
-    assert cfg["interrupted"] is True and 0 < cfg["num_timesteps"] < 1_000_000
+    assert cfg["interrupted"] is True and cfg["status"] == "interrupted"
+    assert 0 < cfg["num_timesteps"] < 1_000_000
     assert cfg["wall_time_s"] > 0 and (run / "final_model.zip").exists()
     assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL  # restored
+
+
+def test_a_crash_in_learn_is_recorded_not_finished(tmp_path, monkeypatch):
+    """learn() raising: the run is recorded as crashed with the exception, no final model is
+    written, and find_checkpoint never takes the crashed model (or an older final one)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    from agents.training.checkpoints import find_checkpoint
+    from lipgym.errors import CheckpointError
+
+    class Boom(BaseCallback):
+        def _on_step(self) -> bool:
+            if self.num_timesteps >= 64:
+                raise RuntimeError("simulated failure in a rollout")
+            return True
+
+    monkeypatch.setattr(train_cli, "WalkMetricsCallback", Boom)
+    run = tmp_path / "crash"
+    with pytest.raises(RuntimeError, match="simulated failure"):
+        train_cli.main([*train_args(4096), "--run-dir", str(run)])
+    cfg = json.loads((run / "config.json").read_text())
+    assert cfg["status"] == "crashed" and "finished" not in cfg
+    assert "RuntimeError: simulated failure in a rollout" in cfg["crash"]["error"]
+    assert "Boom" in cfg["crash"]["traceback"] or "_on_step" in cfg["crash"]["traceback"]
+    assert not (run / "final_model.zip").exists() and (run / "crashed_model.zip").exists()
+    for latest in (False, True):  # the untrained policy's evaluation saved the best model
+        assert find_checkpoint(run, latest=latest) == run / "best" / "best_model.zip"
+    shutil.rmtree(run / "best")
+    for latest in (False, True):
+        with pytest.raises(CheckpointError, match=r"crashed \(RuntimeError: simulated failure"):
+            find_checkpoint(run, latest=latest)
+
+
+def test_a_crashed_resumed_run_keeps_no_final_model(trained_run, tmp_path):
+    """A run that finished, was resumed and crashed: its old final_model.zip is not final."""
+    from agents.training.checkpoints import find_checkpoint
+    from agents.training.run_config import mark_crashed
+
+    run = copy_run(trained_run, tmp_path / "resumed-crash")
+    assert find_checkpoint(run).name == "final_model.zip"
+    cfg = json.loads((run / "config.json").read_text())
+    mark_crashed(cfg, RuntimeError("later part failed"))
+    atomic_write_json(run / "config.json", cfg)
+    picked = find_checkpoint(run)
+    assert picked.name != "final_model.zip" and picked.exists()
+    assert find_checkpoint(run, latest=True).name == "step_2048.zip"
+
+
+def test_resume_without_its_vecnormalize_is_an_error(trained_run, tmp_path):
+    """--resume of a run trained with VecNormalize whose pickle is gone: an error naming the
+    file, not a silent continuation on raw observations."""
+    from lipgym.errors import CheckpointError
+
+    run = copy_run(trained_run, tmp_path / "no-norm")
+    (run / "final_model_vecnormalize.pkl").unlink()
+    with pytest.raises(CheckpointError, match=r"final_model_vecnormalize\.pkl is missing"):
+        train_cli.main(
+            ["--resume", str(run), "--total-timesteps", "4096", "--no-progress", "--no-subproc"]
+        )
+
+
+def test_bad_training_options_exit_2(capsys):
+    for argv, words in (
+        (["--env-kwargs", "residual_scale"], "not key=value"),
+        (["--env-kwargs", "bogus_option=1"], "unknown option 'bogus_option'"),
+        (["--env-kwargs", '{"residual_scale": '], "not valid JSON"),
+        (["--n-envs", "0"], "integer in [1, 256]"),
+        (["--env", "lipgym/NoSuchEnv-v0"], "--env"),
+    ):
+        with pytest.raises(SystemExit) as exc:
+            train_cli.main(argv)
+        assert exc.value.code == 2
+        assert words in capsys.readouterr().err, argv
 
 
 def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from lipgym.control import ControllerConfig, controller_preset
+from lipgym.envs.command import COMMAND_LIMITS
 from lipgym.errors import ConfigError
 
 __all__ = [
@@ -215,9 +216,8 @@ class WalkEnvConfig:
         _in("none_action_scale", self.none_action_scale, 0.0, 3.0)
         _in("plan_zmp_scale", self.plan_zmp_scale, 0.0, 0.2)
         _in("plan_step_scale", self.plan_step_scale, 0.0, 0.3)
-        _range("vx_range", self.vx_range, -1.0, 1.5)
-        _range("vy_range", self.vy_range, -0.5, 0.5)
-        _range("yaw_rate_range", self.yaw_rate_range, -1.5, 1.5)
+        for key, (lo, hi) in COMMAND_LIMITS.items():  # what the controller supports
+            _range(f"{key}_range", getattr(self, f"{key}_range"), lo, hi)
         _in("control_dt", self.control_dt, 0.002, 0.1)
         ratio = self.control_dt / self.controller.control_dt
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:

@@ -1,0 +1,55 @@
+"""Controller presets: one config value names the controller; each has its registered ids."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import gymnasium as gym
+import pytest
+
+from lipgym.control import CONTROLLER_PRESETS, ControllerConfig, controller_preset, preset_name
+from lipgym.envs import ENV_IDS, PRESET_ENV_IDS, WalkEnvConfig, env_id_for, make_config
+from lipgym.errors import ConfigError
+
+DCM4 = {
+    "controller.step_adjust.enabled": True,
+    "controller.step_adjust.step_timing": True,
+    "controller.step_adjust.timing_lateral": False,
+    "controller.stabilizer.dcm_gain": 4.0,
+}
+
+
+def test_a_preset_is_its_dotted_options():
+    assert make_config(None, controller="step-timing-dcm4") == make_config(None, **DCM4)
+    assert make_config(None, controller="registered").controller == ControllerConfig()
+    assert WalkEnvConfig(controller="step-adjust").controller.step_adjust.enabled is True
+    # dotted options apply on top of the preset, whatever the order they are given in
+    cfg = make_config(None, **{"controller.stabilizer.dcm_gain": 5.0, "controller": "step-timing"})
+    assert cfg.controller.stabilizer.dcm_gain == 5.0 and cfg.controller.step_adjust.step_timing
+
+
+def test_preset_names_round_trip_and_unknown_ones_are_rejected():
+    for name, config in CONTROLLER_PRESETS.items():
+        assert preset_name(config) == name
+        as_json = dataclasses.asdict(config)  # as config.json stores it
+        assert preset_name(as_json) == name
+    custom = make_config(None, **{"controller.stabilizer.dcm_gain": 3.5}).controller
+    assert preset_name(custom) is None
+    with pytest.raises(ConfigError, match="controller preset must be one of"):
+        controller_preset("fastest")
+    with pytest.raises(ConfigError, match="preset must be one of"):
+        env_id_for("fastest")
+
+
+@pytest.mark.parametrize("env_id", ENV_IDS)
+def test_every_preset_has_its_registered_ids(env_id):
+    preset, push = PRESET_ENV_IDS[env_id]
+    env = gym.make(env_id)
+    try:
+        cfg = env.unwrapped.config
+        assert cfg.controller == CONTROLLER_PRESETS[preset]
+        assert cfg.perturbation.push is push
+        assert env_id_for(preset, push) == env_id
+    finally:
+        env.close()
+    assert {p for p, _ in PRESET_ENV_IDS.values()} == set(CONTROLLER_PRESETS)
