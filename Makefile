@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: evaluate results train figures test lint bench clean
+.PHONY: evaluate results curves plots train figures test lint bench clean
 NPROC := $(shell nproc 2>/dev/null || echo 2)
 
 $(STAMP): pyproject.toml constraints.txt
@@ -14,120 +14,81 @@ $(STAMP): pyproject.toml constraints.txt
 	$(PY) -m pip install --quiet -c constraints.txt -e ".[dev]"
 	touch $(STAMP)
 
-# the shipped residual (checkpoints/) vs plan-only on every suite, 5 episodes per point
-# (a few minutes); `make results` is the full 20-episode evaluation behind docs/results.md
+# the shipped checkpoints (checkpoints/*/) vs plan-only on every suite, 5 episodes per point
+# (about 10 minutes on 2 cores); `make results` is the full evaluation behind docs/results.md
 evaluate: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py --suite all --episodes 5 --workers $(NPROC) \
 		--json results/eval.json --csv results/eval.csv --plot results
 
+EVAL := MUJOCO_GL=egl $(PY) evaluate.py --episodes 20 --workers $(NPROC)
 ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward
-# the step adjustment with session 8's step timing along the heading (docs/walking.md)
-TIMING := controller.step_adjust.enabled=true controller.step_adjust.step_timing=true \
-	controller.step_adjust.timing_lateral=false
+# the full 20-episode evaluations, learning curves and push traces behind docs/results.md
+# (hours on 2 cores); every command writes the report and the figures the docs cite
 results: $(STAMP)
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-dcm4 --suite all --episodes 20 \
-		--workers $(NPROC) --json docs/results/shipped_dcm4.json \
+	$(EVAL) checkpoints/residual-ppo-dcm4 --suite all --json docs/results/shipped_dcm4.json \
 		--csv docs/results/shipped_dcm4.csv --plot docs/figures/results/shipped-dcm4
-	$(PY) -m agents.tools.curves checkpoints/residual-ppo-dcm4 \
-		--labels "shipped (session 11): fine-tune on adjust+timing+DCM gain 4" \
-		--plan-only --out docs/figures/results/shipped-dcm4/learning_curve.png
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-ppo-step-adjust --suite all \
-		--episodes 20 --workers $(NPROC) --json docs/results/shipped_step_adjust.json \
-		--csv docs/results/shipped_step_adjust.csv --plot docs/figures/results/shipped-step-adjust
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo checkpoints/ablations/residual-300k \
-		--suite all --episodes 20 \
-		--workers $(NPROC) --json docs/results/eval.json --csv docs/results/eval.csv \
-		--plot docs/figures/results
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-1M --suite all --episodes 20 \
-		--workers $(NPROC) --json docs/results/eval_1M.json --csv docs/results/eval_1M.csv \
-		--plot docs/figures/results/residual-1M
-	MUJOCO_GL=egl $(PY) evaluate.py $(ABLATIONS) --suite push,mismatch,flat --episodes 20 \
-		--workers $(NPROC) --json docs/results/ablations.json --csv docs/results/ablations.csv \
-		--plot docs/figures/results/ablations
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/plan-action --suite push,flat --episodes 20 \
-		--workers $(NPROC) --json docs/results/plan_action.json --csv docs/results/plan_action.csv \
-		--plot docs/figures/results/plan-action
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid checkpoints/residual-ppo \
-		--suite all --episodes 20 --workers $(NPROC) --json docs/results/hybrid.json \
-		--csv docs/results/hybrid.csv --plot docs/figures/results/hybrid
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-warm checkpoints/residual-ppo \
-		--suite all --episodes 20 --workers $(NPROC) --json docs/results/hybrid_warm.json \
-		--csv docs/results/hybrid_warm.csv --plot docs/figures/results/hybrid-warm
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-vel \
-		--suite all --episodes 20 --workers $(NPROC) --json docs/results/hybrid_vel.json \
-		--csv docs/results/hybrid_vel.csv --plot docs/figures/results/hybrid-vel
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo --suite push,flat,speed,mismatch \
-		--episodes 20 --workers $(NPROC) --env-kwargs controller.step_adjust.enabled=true \
-		--json docs/results/step_adjust.json --csv docs/results/step_adjust.csv \
-		--plot docs/figures/results/step-adjust
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/joint-step-adjust \
-		--suite push,flat,speed,mismatch --episodes 20 --workers $(NPROC) \
-		--env-kwargs controller.step_adjust.enabled=true --json docs/results/joint_step_adjust.json \
-		--csv docs/results/joint_step_adjust.csv --plot docs/figures/results/joint-step-adjust
-	for t in "" "_sagittal"; do \
-		MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo --no-step-adjust-baseline \
-			--suite push --episodes 20 --workers $(NPROC) --env-kwargs \
-			controller.step_adjust.enabled=true controller.step_adjust.step_timing=true \
-			$$([ -n "$$t" ] && echo controller.step_adjust.timing_lateral=false) \
-			--json docs/results/step_timing$$t.json; \
-	done
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust \
-		checkpoints/ablations/hybrid-warm --no-step-adjust-baseline --suite push --episodes 20 \
-		--workers $(NPROC) --env-kwargs $(TIMING) --json docs/results/step_timing_ablations.json
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-vel checkpoints/ablations/hybrid \
-		--no-step-adjust-baseline --suite push --episodes 20 --workers $(NPROC) \
-		--env-kwargs $(TIMING) --json docs/results/step_timing_hybrids.json
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-warm --no-step-adjust-baseline \
-		--suite flat,speed,mismatch,rough --episodes 20 --workers $(NPROC) \
-		--env-kwargs $(TIMING) --json docs/results/step_timing_hybrid_warm_walk.json
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --suite all --episodes 20 \
-		--workers $(NPROC) --json docs/results/hybrid_timing.json \
+	$(EVAL) checkpoints/ablations/residual-ppo-step-adjust --suite all \
+		--json docs/results/shipped_step_adjust.json --csv docs/results/shipped_step_adjust.csv \
+		--plot docs/figures/results/shipped-step-adjust
+	$(EVAL) checkpoints/residual-ppo --suite all --json docs/results/eval.json \
+		--csv docs/results/eval.csv --plot docs/figures/results
+	$(EVAL) $(ABLATIONS) --suite push,mismatch,flat --json docs/results/ablations.json \
+		--csv docs/results/ablations.csv --plot docs/figures/results/ablations
+	$(EVAL) checkpoints/residual-ppo --suite push,flat,speed,mismatch \
+		--env-kwargs controller=step-adjust --json docs/results/step_adjust.json \
+		--csv docs/results/step_adjust.csv --plot docs/figures/results/step-adjust
+	$(EVAL) checkpoints/residual-ppo --no-own-baseline --suite push \
+		--env-kwargs controller=step-adjust controller.step_adjust.step_timing=true \
+		--json docs/results/step_timing.json
+	$(EVAL) checkpoints/residual-ppo --no-own-baseline --suite push \
+		--env-kwargs controller=step-timing --json docs/results/step_timing_sagittal.json
+	$(EVAL) checkpoints/ablations/residual-ppo-step-adjust --no-own-baseline --suite push \
+		--env-kwargs controller=step-timing-dcm4 --json docs/results/dcm_gain4_push.json
+	$(EVAL) checkpoints/ablations/hybrid-timing --suite all --json docs/results/hybrid_timing.json \
 		--csv docs/results/hybrid_timing.csv --plot docs/figures/results/hybrid-timing
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --no-step-adjust-baseline \
-		--suite push,flat,speed,mismatch --episodes 20 --workers $(NPROC) \
-		--json docs/results/hybrid_timing_steps_only.json --env-kwargs residual_scale=0.0
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/hybrid-timing --no-step-adjust-baseline \
-		--suite push --episodes 20 --workers $(NPROC) --json docs/results/hybrid_timing_joints_only.json \
+	$(EVAL) checkpoints/ablations/hybrid-timing --no-own-baseline \
+		--suite push,flat,speed,mismatch --json docs/results/hybrid_timing_steps_only.json \
+		--env-kwargs residual_scale=0.0
+	$(EVAL) checkpoints/ablations/hybrid-timing --no-own-baseline --suite push \
+		--json docs/results/hybrid_timing_joints_only.json \
 		--env-kwargs plan_step_scale=0.0 plan_zmp_scale=0.0
-	$(PY) -m agents.tools.curves checkpoints/ablations/hybrid-timing \
-		--labels "hybrid on the step adjustment + timing, warm from the 300k joint" --plan-only \
-		--out docs/figures/results/hybrid-timing/learning_curve.png
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/plan-timing --suite all --episodes 20 \
-		--workers $(NPROC) --json docs/results/plan_timing.json \
+	$(EVAL) checkpoints/ablations/plan-timing --suite all --json docs/results/plan_timing.json \
 		--csv docs/results/plan_timing.csv --plot docs/figures/results/plan-timing
-	$(PY) -m agents.tools.curves checkpoints/ablations/plan-timing \
-		--labels "footstep/ZMP action from zero on the step adjustment + timing" --plan-only \
-		--out docs/figures/results/plan-timing/learning_curve.png
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-ppo-step-adjust --no-step-adjust-baseline \
-		--suite push --episodes 20 --workers $(NPROC) \
-		--env-kwargs $(TIMING) controller.stabilizer.dcm_gain=4.0 \
-		--json docs/results/dcm_gain4_push.json
-	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/residual-step-adjust --suite all \
-		--episodes 20 --workers $(NPROC) --json docs/results/residual_step_adjust.json \
-		--csv docs/results/residual_step_adjust.csv \
-		--plot docs/figures/results/residual-step-adjust
-	$(PY) -m agents.tools.curves checkpoints/residual-ppo checkpoints/ablations/residual-1M $(ABLATIONS) \
-		checkpoints/ablations/hybrid checkpoints/ablations/hybrid-warm \
-		checkpoints/ablations/hybrid-vel checkpoints/ablations/residual-step-adjust \
-		--labels "residual (shipped run)" "residual, 0.1-0.3 m/s commands" \
-		"scratch (prior=none)" "residual, no plan reward" "residual, hybrid action" \
-		"hybrid, warm-started from the joint residual" \
-		"hybrid, velocity-weighted, warm from the 300k joint" \
-		"joint residual on the step adjustment, warm from the 300k joint" \
-		--plan-only --each \
-		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
+	$(MAKE) curves
 	for d in left:8 right:10 forward:12 backward:12; do \
 		MUJOCO_GL=egl $(PY) -m agents.tools.push_trace checkpoints/residual-ppo \
-			checkpoints/ablations/hybrid --direction $${d%%:*} --impulse $${d##*:} \
-			--out docs/figures/results/push_trace_$${d%%:*}_$${d##*:}.png; \
-	done
-	for d in left:8 forward:12 backward:14; do \
-		MUJOCO_GL=egl $(PY) -m agents.tools.push_trace checkpoints/ablations/residual-step-adjust \
 			--direction $${d%%:*} --impulse $${d##*:} \
-			--out docs/figures/results/residual-step-adjust/push_trace_$${d%%:*}_$${d##*:}.png; \
+			--out docs/figures/results/push_trace_$${d%%:*}_$${d##*:}.png; \
 	done
 	cp docs/results/eval.json checkpoints/residual-ppo/eval.json
 	cp docs/results/shipped_dcm4.json checkpoints/residual-ppo-dcm4/eval.json
+
+# the learning curves of the kept checkpoints (each beside plan-only on its evaluation episodes)
+curves: $(STAMP)
+	$(PY) -m agents.tools.curves checkpoints/residual-ppo-dcm4 \
+		--labels "residual-ppo-dcm4: fine-tuned on step-timing-dcm4" \
+		--plan-only --out docs/figures/results/shipped-dcm4/learning_curve.png
+	$(PY) -m agents.tools.curves checkpoints/ablations/hybrid-timing \
+		--labels "hybrid-timing: hybrid action on step-timing" --plan-only \
+		--out docs/figures/results/hybrid-timing/learning_curve.png
+	$(PY) -m agents.tools.curves checkpoints/ablations/plan-timing \
+		--labels "plan-timing: footstep/ZMP action on step-timing" --plan-only \
+		--out docs/figures/results/plan-timing/learning_curve.png
+	$(PY) -m agents.tools.curves checkpoints/residual-ppo $(ABLATIONS) \
+		--labels "residual-ppo (joint residual)" "scratch (prior=none)" \
+		"no-plan-reward (residual, no plan reward)" --plan-only --each \
+		--out docs/figures/results/learning_curves.png --json docs/results/curves.json
+
+# the plots of the stored reports, drawn again without running an episode
+PLOTS := shipped_dcm4:shipped-dcm4 shipped_step_adjust:shipped-step-adjust eval:. \
+	ablations:ablations step_adjust:step-adjust hybrid_timing:hybrid-timing \
+	plan_timing:plan-timing eval_1M:residual-1M plan_action:plan-action hybrid:hybrid \
+	hybrid_warm:hybrid-warm hybrid_vel:hybrid-vel residual_step_adjust:residual-step-adjust
+plots: $(STAMP)
+	for p in $(PLOTS); do \
+		$(PY) -m agents.evaluation.report docs/results/$${p%%:*}.json \
+			--plot docs/figures/results/$${p##*:}; \
+	done
 
 train: $(STAMP)
 	$(PY) train.py

@@ -22,9 +22,9 @@ def robot():
     return load_model(G1)
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def trained_run(tmp_path_factory):
-    """A 2048-step PPO run of ``train.py`` (2 envs, one process), shared by the session."""
+    """A 2048-step PPO run of ``train.py`` (2 envs, one process), shared by every test."""
     from runtools import TRAIN_ARGS
 
     from agents.training import cli as train_cli

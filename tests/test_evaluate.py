@@ -1,7 +1,7 @@
 """evaluate.py's library end to end: a checkpoint against plan-only, the interface and the
 controller it acts through, worker determinism, bad checkpoints and bad options.
 
-The training run is the session's (``trained_run`` in conftest.py); evaluations use short
+The training run is shared (``trained_run`` in conftest.py); evaluations use short
 episodes (``--max-episode-steps``: 40–150 env steps = 0.8–3 s) to stay fast.
 """
 

@@ -1,7 +1,7 @@
 """train.py's library end to end: the run directory, resume, warm start, SIGTERM, a crash,
 and the research tools on a run (curves, ship, push trace).
 
-The training run is the session's (``trained_run`` in conftest.py).
+The training run is shared (``trained_run`` in conftest.py).
 """
 
 from __future__ import annotations
@@ -145,7 +145,7 @@ def test_resume_continues_steps_and_optimizer(trained_run, tmp_path, monkeypatch
     step0 = float(next(iter(saved_opt.values()))["step"])
     step1 = float(next(iter(after["policy.optimizer"]["state"].values()))["step"])
     assert step1 == 2 * step0  # Adam's step count went on from the saved one (one more rollout)
-    # the resumed session kept the run's schedule (2 eval episodes, not the default 3) and
+    # the resumed part kept the run's schedule (2 eval episodes, not the default 3) and
     # continued its evaluation log: the untrained policy's point, then the resumed policy's
     assert cfg["schedule"] == {"checkpoint_freq": 2048, "eval_freq": 100000, "eval_episodes": 2}
     ev = np.load(run / "eval" / "evaluations.npz")

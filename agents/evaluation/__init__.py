@@ -16,80 +16,67 @@ Every episode is fully determined by (scenario, level, episode index, base seed)
 a fresh env is built for it, so results do not depend on which worker ran it or in which order.
 """
 
-from agents.evaluation.configs import config_as_json, config_diff, dotted
-from agents.evaluation.episode import make_env, run_episode
-from agents.evaluation.loading import (
-    agent_policy,
-    checkpoint_interface,
-    clear_cache,
-    init_worker,
-    load_agent_spec,
-    load_checkpoints,
-    shipped_checkpoints,
-    training_env_config,
-)
-from agents.evaluation.metrics import aggregate, impulse_at_50, impulse_at_50_bounds
-from agents.evaluation.priors import (
-    INTERFACE_FIELDS,
-    PRIOR_FIELDS,
-    STEP_ADJUST,
-    agent_interface,
-    baseline_agents,
-    baseline_name,
-    interface_of,
-    uses_step_adjust,
-)
-from agents.evaluation.report import print_report, write_csv, write_plots
-from agents.evaluation.runner import episode_overrides, evaluate, mismatches, write_videos
-from agents.evaluation.scenarios import (
-    EVAL_ENV,
-    METRICS,
-    SUITES,
-    Scenario,
-    build_suite,
-    episode_seed,
-)
-from agents.evaluation.specs import PLAN_ONLY, AgentSpec, unique_names
+from __future__ import annotations
 
-__all__ = [
-    "EVAL_ENV",
-    "INTERFACE_FIELDS",
-    "METRICS",
-    "PLAN_ONLY",
-    "PRIOR_FIELDS",
-    "STEP_ADJUST",
-    "SUITES",
-    "AgentSpec",
-    "Scenario",
-    "agent_interface",
-    "agent_policy",
-    "aggregate",
-    "baseline_agents",
-    "baseline_name",
-    "build_suite",
-    "checkpoint_interface",
-    "clear_cache",
-    "config_as_json",
-    "config_diff",
-    "dotted",
-    "episode_overrides",
-    "episode_seed",
-    "evaluate",
-    "impulse_at_50",
-    "impulse_at_50_bounds",
-    "init_worker",
-    "interface_of",
-    "load_agent_spec",
-    "load_checkpoints",
-    "make_env",
-    "mismatches",
-    "print_report",
-    "run_episode",
-    "shipped_checkpoints",
-    "training_env_config",
-    "unique_names",
-    "uses_step_adjust",
-    "write_csv",
-    "write_plots",
-    "write_videos",
-]
+import importlib
+from typing import Any
+
+#: public name → the submodule it lives in (imported on first use: ``python -m
+#: agents.evaluation.<module>`` then runs a module that is not imported already)
+_EXPORTS = {
+    "AgentSpec": "specs",
+    "EVAL_ENV": "scenarios",
+    "INTERFACE_FIELDS": "priors",
+    "METRICS": "scenarios",
+    "PLAN_ONLY": "specs",
+    "PRIOR_FIELDS": "priors",
+    "STEP_ADJUST": "priors",
+    "SUITES": "scenarios",
+    "Scenario": "scenarios",
+    "agent_interface": "priors",
+    "agent_policy": "loading",
+    "aggregate": "metrics",
+    "baseline_agents": "priors",
+    "baseline_name": "priors",
+    "build_suite": "scenarios",
+    "checkpoint_interface": "loading",
+    "clear_cache": "loading",
+    "config_as_json": "configs",
+    "config_diff": "configs",
+    "dotted": "configs",
+    "episode_overrides": "runner",
+    "episode_seed": "scenarios",
+    "evaluate": "runner",
+    "impulse_at_50": "metrics",
+    "impulse_at_50_bounds": "metrics",
+    "init_worker": "loading",
+    "interface_of": "priors",
+    "load_agent_spec": "loading",
+    "load_checkpoints": "loading",
+    "make_env": "episode",
+    "mismatches": "runner",
+    "print_report": "report",
+    "run_episode": "episode",
+    "shipped_checkpoints": "loading",
+    "training_env_config": "loading",
+    "unique_names": "specs",
+    "uses_step_adjust": "priors",
+    "write_csv": "report",
+    "write_plots": "report",
+    "write_videos": "runner",
+}
+
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        value = getattr(importlib.import_module(f"agents.evaluation.{_EXPORTS[name]}"), name)
+        globals()[name] = value
+        return value
+    if name in _SUBMODULES:
+        return importlib.import_module(f"agents.evaluation.{name}")
+    raise AttributeError(f"module 'agents.evaluation' has no attribute {name!r}")
+
+
+_SUBMODULES = {*_EXPORTS.values(), "cli", "compare", "report", "runner"}

@@ -1,4 +1,10 @@
-"""Evaluation output: the terminal table (rich), CSV and plots."""
+"""Evaluation output: the terminal table (rich), CSV and plots.
+
+    python -m agents.evaluation.report REPORT.json [--plot DIR] [--csv out.csv]
+
+draws the plots (and the CSV) of a stored ``evaluate.py --json`` report again, without running
+an episode.
+"""
 
 from __future__ import annotations
 
@@ -204,3 +210,30 @@ def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
         fig.savefig(written[-1], dpi=120, bbox_inches="tight")
         plt.close(fig)
     return written
+
+
+def main(argv: list[str] | None = None) -> list[Path]:
+    """The command line: plots and CSV of a stored report; the files written."""
+    import argparse
+    import json
+
+    p = argparse.ArgumentParser(description="Plots and CSV of a stored evaluation report.")
+    p.add_argument("report", type=Path, help="an evaluate.py --json report")
+    p.add_argument("--plot", type=Path, help="write the plots into this directory")
+    p.add_argument("--csv", type=Path, help="write the result table here")
+    args = p.parse_args(argv)
+    try:
+        report = json.loads(args.report.read_text())
+    except (OSError, ValueError) as exc:
+        p.error(f"cannot read {args.report}: {exc}")
+    written = write_plots(report, args.plot) if args.plot else []
+    if args.csv:
+        write_csv(report, args.csv)
+        written.append(args.csv)
+    for path in written:
+        print(f"wrote {path}")
+    return written
+
+
+if __name__ == "__main__":
+    main()

@@ -241,9 +241,19 @@ def plot_learning_curves(
     )
     for ax in (a1, a2, a3):
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8)
     fig.tight_layout()
-    fig.savefig(out, dpi=120)
+    # one legend below the panels (the runs, then plan-only's lines), never over the curves
+    handles, labels = a2.get_legend_handles_labels()
+    fig.legend(
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=min(len(labels), 3),
+        fontsize=9,
+        frameon=False,
+    )
+    fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return out
 

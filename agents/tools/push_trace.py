@@ -177,7 +177,6 @@ def plot_traces(traces: dict[str, dict[str, Any]], out: str | Path) -> Path:
         top.set_xlabel("x (m)")
         top.set_ylabel("y (m)")
         top.set_title(f"{name}: {tr['direction']} {tr['impulse_Ns']:g} N·s, {fate}", fontsize=9)
-        top.legend(fontsize=7, loc="best")
         e = np.array(tr["dcm_error"])
         if e.size:
             err.plot(t, 100 * e[:, 0], "C1", label="along the push")
@@ -189,11 +188,12 @@ def plot_traces(traces: dict[str, dict[str, Any]], out: str | Path) -> Path:
         err.axhline(0.0, color="k", lw=0.5)
         err.set_xlabel("time (s; vertical lines: touchdowns)")
         err.set_ylabel("DCM − plan (cm)")
-        err.legend(fontsize=7, loc="best")
+    for ax in axes[-1]:  # one legend per column, below the last row: no curve covered
+        ax.legend(fontsize=8, loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=3)
     fig.tight_layout()
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
+    fig.savefig(out, dpi=110, bbox_inches="tight")
     plt.close(fig)
     return out
 

@@ -241,7 +241,7 @@ def main(argv: list[str] | None = None) -> Path:
         config["total_timesteps"] = total
     atomic_write_json(run_dir / "config.json", config)
 
-    # a resumed session gets fresh episodes: its env seeds start past the steps already taken
+    # a resumed part of a run gets fresh episodes: its env seeds start past the steps already taken
     env_seed = seed if resume_from is None else seed + 1_000_003 * len(config["resumed"])
     venv = make_vec_env(
         env_id,

@@ -2,7 +2,7 @@
 
 A joint residual already walks; a hybrid policy (``action="hybrid"``: the 12 joint offsets, then
 the 4 plan-space offsets) trained from scratch has to learn that walk again together with stepping,
-and session 4's did so at the cost of the walking itself. :func:`warm_start` copies a trained
+and a hybrid trained from scratch did so at the cost of the walking itself. :func:`warm_start` copies a trained
 policy into the new one so that, at step 0, the new policy acts as the old one on the old action
 entries and outputs exactly 0 (the plan-only behaviour) on the new ones:
 
