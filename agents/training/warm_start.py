@@ -1,10 +1,11 @@
 """Warm start: a new PPO policy initialised from a trained one, across action spaces.
 
 A joint residual already walks; a hybrid policy (``action="hybrid"``: the 12 joint offsets, then
-the 4 plan-space offsets) trained from scratch has to learn that walk again together with stepping,
-and a hybrid trained from scratch did so at the cost of the walking itself. :func:`warm_start` copies a trained
-policy into the new one so that, at step 0, the new policy acts as the old one on the old action
-entries and outputs exactly 0 (the plan-only behaviour) on the new ones:
+the 4 plan-space offsets) trained from scratch has to learn that walk again together with
+stepping, and the one trained here did so at the cost of the walking itself.
+:func:`warm_start` copies a trained policy into the new one so that, at step 0, the new policy
+acts as the old one on the old action entries and outputs exactly 0 (the plan-only behaviour)
+on the new ones:
 
 - the observation blocks are the same except ``last_action`` (its size is the action size): the
   first layer's columns of every shared entry are copied, those of new ``last_action`` entries are
