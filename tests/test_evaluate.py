@@ -27,6 +27,8 @@ from agents.evaluation import (
 from agents.evaluation import cli as evaluate_cli
 from lipgym.errors import CheckpointError
 
+pytestmark = pytest.mark.slow  # a training run and many short evaluations
+
 
 def test_train_then_evaluate_flat(trained_run, tmp_path):
     for name in ("checkpoints/step_2048", "final_model"):
@@ -34,6 +36,7 @@ def test_train_then_evaluate_flat(trained_run, tmp_path):
         assert (trained_run / f"{name}_vecnormalize.pkl").is_file()
     cfg = json.loads((trained_run / "config.json").read_text())
     assert cfg["num_timesteps"] == 2048
+    assert cfg["status"] == "finished" and cfg["controller_preset"] == "registered"
     out = tmp_path / "eval.json"
     evaluate_cli.main(
         [str(trained_run), "--suite", "flat", "--episodes", "2", "--max-episode-steps", "50",

@@ -53,3 +53,27 @@ def test_every_preset_has_its_registered_ids(env_id):
     finally:
         env.close()
     assert {p for p, _ in PRESET_ENV_IDS.values()} == set(CONTROLLER_PRESETS)
+
+
+def test_a_stored_config_without_a_newer_field_counts_it_as_default():
+    stored = dataclasses.asdict(CONTROLLER_PRESETS["step-adjust"])
+    del stored["step_adjust"]["step_timing"], stored["step_adjust"]["timing_lateral"]
+    assert preset_name(stored) == "step-adjust"
+    stored["step_adjust"]["enabled"] = False
+    assert preset_name(stored) == "registered"
+
+
+def test_the_shipped_checkpoints_name_their_preset():
+    """Each checkpoint's config.json names the controller it was trained on (as train.py writes
+    it), and that name is what its controller config is."""
+    import json
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "checkpoints"
+    configs = sorted(root.rglob("config.json"))
+    assert configs
+    for path in configs:
+        cfg = json.loads(path.read_text())
+        assert cfg["controller_preset"] == preset_name(cfg["env_config"]["controller"]), path
+    shipped = json.loads((root / "residual-ppo-dcm4" / "config.json").read_text())
+    assert shipped["controller_preset"] == "step-timing-dcm4"

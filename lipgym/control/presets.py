@@ -57,17 +57,28 @@ def controller_preset(name: str) -> ControllerConfig:
 
 def preset_name(config: ControllerConfig | dict[str, Any]) -> str | None:
     """The preset a controller config is (a :class:`ControllerConfig` or its ``asdict`` /
-    JSON form, lists for tuples); None where it matches none."""
-    as_dict = config if isinstance(config, dict) else dataclasses.asdict(config)
+    JSON form, lists for tuples); None where it matches none. A stored config without a field
+    the controller has since gained counts as having that field's default."""
+    stored = _leaves(config if isinstance(config, dict) else dataclasses.asdict(config))
+    default = _leaves(dataclasses.asdict(ControllerConfig()))
     for name, preset in CONTROLLER_PRESETS.items():
-        if _same(as_dict, dataclasses.asdict(preset)):
+        want = _leaves(dataclasses.asdict(preset))
+        if all(_same(stored.get(k, default[k]), v) for k, v in want.items()):
             return name
     return None
 
 
+def _leaves(d: dict[str, Any], prefix: str = "") -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for k, v in d.items():
+        if isinstance(v, dict):
+            out.update(_leaves(v, f"{prefix}{k}."))
+        else:
+            out[prefix + k] = v
+    return out
+
+
 def _same(a: Any, b: Any) -> bool:
-    if isinstance(a, dict) and isinstance(b, dict):
-        return a.keys() == b.keys() and all(_same(a[k], b[k]) for k in a)
     if isinstance(a, list | tuple) and isinstance(b, list | tuple):
         return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b, strict=True))
     return a == b
