@@ -6,12 +6,20 @@ from __future__ import annotations
 import argparse
 import ast
 import json
+import sys
+from collections.abc import Callable
 from typing import Any
 
 from lipgym.envs import make_config
-from lipgym.errors import ConfigError
+from lipgym.errors import CheckpointError, ConfigError
 
-__all__ = ["add_env_kwargs", "bounded_int", "env_kwargs_from_args", "parse_env_kwargs"]
+__all__ = [
+    "add_env_kwargs",
+    "bounded_int",
+    "env_kwargs_from_args",
+    "parse_env_kwargs",
+    "run_command",
+]
 
 
 def parse_env_kwargs(items: list[str] | None) -> dict[str, Any]:
@@ -89,3 +97,13 @@ def bounded_int(lo: int, hi: int | None = None, what: str = ""):
         return value
 
     return parse
+
+
+def run_command(main: Callable[[list[str] | None], Any], argv: list[str] | None = None) -> None:
+    """``main(argv)`` as a script: a :class:`CheckpointError` (a missing, unreadable or unfit
+    checkpoint) is a one-line error on stderr and exit status 2, like a bad option."""
+    try:
+        main(argv)
+    except CheckpointError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        sys.exit(2)

@@ -35,19 +35,17 @@ from __future__ import annotations
 
 import argparse
 import os
-import sys
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
-from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args
+from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args, run_command
 from agents.evaluation.loading import shipped_checkpoints
 from agents.evaluation.report import print_report, write_csv, write_plots
 from agents.evaluation.runner import evaluate, write_videos
 from agents.evaluation.scenarios import EVAL_ENV, SUITES
 from agents.training.checkpoints import atomic_write_json, last_checkpoints
-from lipgym.errors import CheckpointError
 
 __all__ = ["SHIPPED_CHECKPOINTS", "build_parser", "main"]
 
@@ -169,9 +167,5 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
 
 def run(argv: list[str] | None = None) -> None:
-    """``main`` with a :class:`CheckpointError` as a one-line error and exit status 2."""
-    try:
-        main(argv)
-    except CheckpointError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    """The script: :func:`main`, a :class:`CheckpointError` as exit status 2."""
+    run_command(main, argv)

@@ -139,6 +139,21 @@ def short_label(agent: str) -> str:
     return agent.removesuffix("/final_model")
 
 
+def legend_below(fig, ax, max_columns: int = 3, fontsize: float = 8) -> None:
+    """One legend for ``fig`` below its panels, with ``ax``'s entries (curves stay uncovered;
+    save with ``bbox_inches="tight"`` to keep it in the image)."""
+    handles, labels = ax.get_legend_handles_labels()
+    fig.legend(
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        ncol=max(1, min(len(labels), max_columns)),
+        fontsize=fontsize,
+        frameon=False,
+    )
+
+
 def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
     """``push_survival.png`` (survival vs impulse per agent, one panel per push scenario) and
     ``speed_tracking.png`` (achieved speed and velocity error per commanded speed), for the
@@ -196,16 +211,7 @@ def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
         for ax in axes:
             ax.grid(alpha=0.3)
         fig.tight_layout()
-        handles, labels = a1.get_legend_handles_labels()
-        fig.legend(
-            handles,
-            labels,
-            loc="upper center",
-            bbox_to_anchor=(0.5, 0.0),
-            ncol=min(len(labels), 4),
-            fontsize=8,
-            frameon=False,
-        )
+        legend_below(fig, a1, max_columns=4)
         written.append(out / "speed_tracking.png")
         fig.savefig(written[-1], dpi=120, bbox_inches="tight")
         plt.close(fig)

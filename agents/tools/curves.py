@@ -207,6 +207,8 @@ def plot_learning_curves(
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from agents.evaluation.report import legend_below
+
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig, (a1, a2, a3) = plt.subplots(1, 3, figsize=(15, 3.8))
@@ -242,17 +244,7 @@ def plot_learning_curves(
     for ax in (a1, a2, a3):
         ax.grid(alpha=0.3)
     fig.tight_layout()
-    # one legend below the panels (the runs, then plan-only's lines), never over the curves
-    handles, labels = a2.get_legend_handles_labels()
-    fig.legend(
-        handles,
-        labels,
-        loc="upper center",
-        bbox_to_anchor=(0.5, 0.0),
-        ncol=min(len(labels), 3),
-        fontsize=9,
-        frameon=False,
-    )
+    legend_below(fig, a2, max_columns=3, fontsize=9)  # the runs, then plan-only's line
     fig.savefig(out, dpi=120, bbox_inches="tight")
     plt.close(fig)
     return out

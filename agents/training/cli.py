@@ -28,7 +28,13 @@ from typing import Any
 
 import gymnasium as gym
 
-from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args, parse_env_kwargs
+from agents.cli import (
+    add_env_kwargs,
+    bounded_int,
+    env_kwargs_from_args,
+    parse_env_kwargs,
+    run_command,
+)
 from agents.training.callbacks import (
     AtomicCheckpointCallback,
     FixedSeedEvalCallback,
@@ -368,9 +374,5 @@ def main(argv: list[str] | None = None) -> Path:
 
 
 def run(argv: list[str] | None = None) -> None:
-    """``main`` with a :class:`CheckpointError` as a one-line error and exit status 2."""
-    try:
-        main(argv)
-    except CheckpointError as exc:
-        print(f"error: {exc}", file=sys.stderr)
-        sys.exit(2)
+    """The script: :func:`main`, a :class:`CheckpointError` as exit status 2."""
+    run_command(main, argv)
