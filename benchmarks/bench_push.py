@@ -24,8 +24,8 @@ import time
 from collections.abc import Sequence
 from dataclasses import asdict
 
-# push_protocol sits next to this file: on sys.path when run as a script (the script's
-# folder) and under pytest (pyproject.toml's pythonpath)
+# push_protocol sits next to this file: importable when this runs as a script (Python looks
+# in the script's folder first) and under pytest (pyproject.toml's pythonpath)
 from push_protocol import (
     DIRECTIONS,
     GROUPS,
