@@ -6,7 +6,7 @@ from agents.evaluation.compare import markdown_comparison, vs_plan_only
 
 
 def _r(agent, scenario, **kw):
-    base = {"survival_rate": 1.0, "vel_rms_mps": 0.05, "push_impulse_50_Ns": None}
+    base = {"survival_rate": 1.0, "vel_rms_mps": 0.05, "push_impulse_50_Ns": None, "episodes": 20}
     return {"agent": agent, "scenario": scenario, **base, **kw}
 
 
@@ -20,9 +20,9 @@ def test_targets_per_suite():
             _r("plan-only", "push-lateral", push_impulse_50_Ns=7.0),
             _r("res", "push-lateral", push_impulse_50_Ns=None),  # never reached 50 %
             _r("plan-only", "mismatch-kp-20%", survival_rate=0.5),
-            _r("res", "mismatch-kp-20%", survival_rate=0.65),  # +15 points: missed
+            _r("res", "mismatch-kp-20%", survival_rate=0.65),  # +15 points
             _r("plan-only", "mismatch-friction-0.4", survival_rate=0.5),
-            _r("res", "mismatch-friction-0.4", survival_rate=0.7),  # +20 points: met
+            _r("res", "mismatch-friction-0.4", survival_rate=0.7),  # +20 points
             _r("plan-only", "rough"),
             _r("res", "rough"),
         ]
@@ -32,8 +32,13 @@ def test_targets_per_suite():
     assert rows[("flat", "vel_rms_mps")]["met"] is False
     assert rows[("push-sagittal", "push_impulse_50_Ns")]["met"] is True
     assert rows[("push-lateral", "push_impulse_50_Ns")]["met"] is None
-    assert rows[("mismatch-kp-20%", "survival_rate")]["met"] is False
-    assert rows[("mismatch-friction-0.4", "survival_rate")]["met"] is True
+    # the mismatch target is pooled over the suite (+17.5 points here: missed); the scenarios
+    # are reported beside it without a target of their own
+    assert rows[("mismatch-kp-20%", "survival_rate")]["met"] is None
+    assert rows[("mismatch-friction-0.4", "survival_rate")]["met"] is None
+    pooled = rows[("mismatch (pooled)", "survival_rate")]
+    assert pooled["met"] is False and pooled["value"] == 0.675 and pooled["plan_only"] == 0.5
+    assert pooled["value_text"].startswith("68 % [")
     assert rows[("rough", "survival_rate")]["met"] is None
     assert all(r["agent"] == "res" for r in rows.values())
     # J50 outside the sweep: its bounds decide where they can
@@ -62,3 +67,35 @@ def test_markdown_results_rows():
     }
     md = markdown_results(report).splitlines()
     assert len(md) == 4 and md[2].startswith("| flat | plan-only | 20 | 1 |")
+
+
+def test_the_pooled_mismatch_target_is_met_at_plus_20_points():
+    report = {
+        "results": [
+            _r("plan-only", "mismatch-kp-20%", survival_rate=0.1),
+            _r("res", "mismatch-kp-20%", survival_rate=0.3),
+            _r("plan-only", "mismatch-friction-0.4", survival_rate=0.85),
+            _r("res", "mismatch-friction-0.4", survival_rate=1.0),  # +15: no cap needed pooled
+            _r("plan-only", "mismatch-torso+20%", survival_rate=0.6),
+            _r("res", "mismatch-torso+20%", survival_rate=0.85),
+        ]
+    }
+    (pooled,) = [r for r in vs_plan_only(report) if r["scenario"] == "mismatch (pooled)"]
+    assert pooled["met"] is True  # 51.7 % -> 71.7 %: +20 points
+
+
+def test_walking_differences_inside_the_noise_are_marked():
+    """Paired per-episode data: a one-episode difference in 20 is within the noise, a large
+    velocity error difference is measurable."""
+    import numpy as np
+
+    rng = np.random.default_rng(0)
+    n = 20
+    per = {"index": list(range(n)), "survived": [1] * n, "n_vel": [100] * n}
+    vel = rng.uniform(0.2, 0.3, n)
+    plan = {**_r("plan-only", "flat"), "per_episode": {**per, "vel_sq": list(vel)}}
+    res = _r("res", "flat", survival_rate=0.95)
+    res["per_episode"] = {**per, "survived": [0] + [1] * (n - 1), "vel_sq": list(4 * vel)}
+    rows = {r["metric"]: r for r in vs_plan_only({"results": [plan, res]})}
+    assert rows["survival_rate"]["noise"] == "within noise"
+    assert rows["vel_rms_mps"]["noise"] == "measurable"

@@ -12,6 +12,7 @@ import math
 import re
 import zipfile
 
+import numpy as np
 import pytest
 from runtools import copy_run, untrained_run
 
@@ -230,7 +231,7 @@ def test_action_size_mismatch_and_config_diff(tmp_path):
     # by default it acts through its training interface (action, scales); what still differs is
     # reported field by field, and what the push scenarios set themselves (push, impulses,
     # ranges, length) is not
-    report = runner.evaluate([run], suite="push", episodes=1, max_episode_steps=3)
+    report = runner.evaluate([run], suite="push-fixed-phase", episodes=1, max_episode_steps=3)
     assert report["agents"][1]["interface"]["plan_zmp_scale"] == 0.03
     (diff,) = report["config_mismatches"]["plan"]
     assert diff["field"] == "obs_noise"
@@ -292,3 +293,49 @@ def test_push_j50_by_direction():
     by_dir = out["push_impulse_50_by_direction_Ns"]
     assert by_dir["right"] == pytest.approx(12.0 + 0.5 / 1.0 * 3.0)  # 1.0 at 12, 0.0 at 15
     assert by_dir["left"] == pytest.approx(2.0 + 0.5 / 1.0 * 4.0)
+
+
+def test_the_push_benchmark_pairs_its_draws_across_agents(trained_run):
+    """Every agent and level runs episode i with the same env seed and push start (the draw),
+    the sweep's outcome matrix covers every draw, and the report compares with plan-only."""
+    report = runner.evaluate(
+        [trained_run], suite="push", push_episodes=2, push_level_step=20.0, workers=1
+    )
+    (scenario,) = report["scenarios"]
+    draws = scenario["draws"]
+    assert len(draws) == 2 and [r["agent"] for r in report["results"]] == ["plan-only", "run"]
+    for r in report["results"]:
+        assert np.array(r["push_outcome"]).shape == (len(r["push_levels_Ns"]), 2)
+        assert r["push_levels_Ns"][0] == 20.0 and r["survival_curve"][0]["episodes"] == 2
+    for level, index in ((0, 1), (1, 0)):
+        recs = [runner._run_job((a, 0, level, index)) for a in (0, 1)]
+        assert recs[0]["seed"] == recs[1]["seed"]
+        for rec in recs:  # the push started where the draw says (half a physics step early)
+            assert rec["push_start_s"] == pytest.approx(draws[index][0], abs=0.002)
+            assert rec["push_delivered_Ns"] == pytest.approx(20.0 * (level + 1), rel=1e-6)
+    (row,) = report["push_vs_plan_only"]
+    assert row["agent"] == "run" and row["baseline"] == "plan-only"
+    assert row["verdict"] in ("better", "worse", "no measurable difference")
+
+
+def test_a_push_sweep_goes_on_until_two_levels_without_a_survivor():
+    from agents.evaluation.runner import _next_levels
+    from agents.evaluation.scenarios import Scenario
+
+    sc = Scenario("push", levels=(2.0, 4.0, 6.0, 8.0, 10.0, 12.0), draws=((3.5, 0.0, 330),) * 2)
+
+    def recs(survival):
+        return [
+            {"agent": 0, "scenario": 0, "level": li, "survived": i < round(2 * s),
+             "push_delivered_Ns": 1.0}
+            for li, s in enumerate(survival)
+            for i in range(2)
+        ]  # fmt: skip
+
+    assert _next_levels(recs([1.0, 1.0]), 0, 0, sc, 2) == [2, 3]  # far from 0: two more
+    assert _next_levels(recs([1.0, 0.5]), 0, 0, sc, 2) == [2]
+    assert _next_levels(recs([1.0, 0.0, 0.5, 0.0]), 0, 0, sc, 2) == [4]  # not twice running
+    assert _next_levels(recs([1.0, 0.5, 0.0, 0.0]), 0, 0, sc, 2) == []
+    assert _next_levels(recs([1.0] * 6), 0, 0, sc, 2) == []  # the last level
+    unpushed = [{**r, "push_delivered_Ns": 0.0} for r in recs([1.0, 1.0])]
+    assert _next_levels(unpushed, 0, 0, sc, 2) == []  # capped before the push: no sweep

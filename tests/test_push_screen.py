@@ -32,10 +32,15 @@ def test_a_push_too_early_for_one_push_per_episode_names_push_step():
     # a gait of 0.4 s single support pushes step 4 at 2.72 s: the env would push again at 5.5 s
     base = _base(**{"controller.gait.single_support": 0.4})
     with pytest.raises(ValueError, match=r"push_step 4 .*push a later step"):
-        build_suite("push", base, 10.0, 1.0, 0.002)
-    (sagittal, _) = build_suite("push", base, 10.0, 1.0, 0.002, push_step=5)
+        build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002)
+    (sagittal, _) = build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002, push_step=5)
     t = sagittal.overrides["push_interval_range"][0]
     assert t == pytest.approx(push_time(base, 0.002, 5))
+    # the push benchmark's stride starts at the lift-off of that step: 2.6 s there
+    with pytest.raises(ValueError, match=r"push_step 4 lifts off at 2.60 s.*push a later step"):
+        build_suite("push", base, 10.0, 1.0, 0.002)
+    (bench,) = build_suite("push", base, 10.0, 1.0, 0.002, push_step=5, push_episodes=3)
+    assert all(3.2 - 0.002 <= t < 3.2 + 1.2 for t, _, _ in bench.draws)
 
 
 def test_screen_counts_each_direction_of_the_suite_episodes():

@@ -34,6 +34,7 @@ comparison is paired and ``--workers W`` gives the results of ``--workers 1``. P
 from __future__ import annotations
 
 import argparse
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -44,10 +45,21 @@ from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args, run_co
 from agents.evaluation.loading import shipped_checkpoints
 from agents.evaluation.report import print_report, write_csv, write_plots
 from agents.evaluation.runner import evaluate, write_videos
-from agents.evaluation.scenarios import EVAL_ENV, SUITES
+from agents.evaluation.scenarios import (
+    EVAL_ENV,
+    PUSH_EPISODES,
+    PUSH_LEVEL_STEP,
+    PUSH_SPEED,
+    SUITES,
+)
 from agents.training.checkpoints import atomic_write_json, last_checkpoints
+from lipgym.envs.command import COMMAND_LIMITS
 
 __all__ = ["SHIPPED_CHECKPOINTS", "build_parser", "main"]
+
+#: ``--quick``: the push benchmark's episodes per level and level spacing (N·s)
+QUICK_PUSH_EPISODES = 8
+QUICK_LEVEL_STEP = 4.0
 
 #: the repository's ``checkpoints/`` (``agents`` is installed in editable mode from the clone):
 #: evaluated when no checkpoint is given on the command line
@@ -78,8 +90,27 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--episodes",
         type=bounded_int(1, 10_000, "episodes per scenario"),
-        default=20,
-        help="per scenario (per push level), 1-10000; default 20",
+        default=None,
+        help="per scenario (per level of the fixed-phase push sweeps), 1-10000; default 20",
+    )
+    p.add_argument(
+        "--push-episodes",
+        type=bounded_int(1, 10_000, "episodes per push level"),
+        default=None,
+        help=f"the push benchmark's episodes (draws of phase and direction) per impulse level, "
+        f"1-10000; default {PUSH_EPISODES}",
+    )
+    p.add_argument(
+        "--push-speed",
+        type=float,
+        default=PUSH_SPEED,
+        help=f"forward command of the push suites (m/s); default {PUSH_SPEED}",
+    )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"a check, not a measurement: 3 episodes per scenario, {QUICK_PUSH_EPISODES} per "
+        f"push level, push levels {QUICK_LEVEL_STEP:g} N·s apart (unless given)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
@@ -133,6 +164,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     p = build_parser()
     args = p.parse_args(argv)
     env_kwargs = env_kwargs_from_args(p, args.env_kwargs, gym.spec(EVAL_ENV).kwargs)
+    lo, hi = COMMAND_LIMITS["vx"]
+    if not (math.isfinite(args.push_speed) and lo <= args.push_speed <= hi):
+        p.error(f"--push-speed must be in [{lo:g}, {hi:g}] m/s, got {args.push_speed}")
+    quick = args.quick
+    episodes = args.episodes or (3 if quick else 20)
+    push_episodes = args.push_episodes or (QUICK_PUSH_EPISODES if quick else PUSH_EPISODES)
     ckpts = args.checkpoints or shipped_checkpoints(SHIPPED_CHECKPOINTS)
     if args.last is not None:
         ckpts = [
@@ -143,7 +180,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     report = evaluate(
         ckpts,
         suite=args.suite,
-        episodes=args.episodes,
+        episodes=episodes,
+        push_episodes=push_episodes,
+        push_speed=args.push_speed,
+        push_level_step=QUICK_LEVEL_STEP if quick else PUSH_LEVEL_STEP,
         seed=args.seed,
         workers=args.workers,
         env_kwargs=env_kwargs,

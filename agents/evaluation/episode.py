@@ -61,7 +61,7 @@ def run_episode(
         coms, n_steps, term = [], 0, None
         sums = dict.fromkeys(("vel_sq", "com_sq", "zmp_sq", "energy_J", "abs_action"), 0.0)
         counts = dict.fromkeys(("vel", "com", "zmp", "action"), 0)
-        delivered = 0.0
+        delivered, command_speed = 0.0, 0.0
         while True:
             x = normalize(obs) if normalize is not None else obs
             action, _ = predict(x, deterministic=True)
@@ -87,6 +87,7 @@ def run_episode(
                     sums["zmp_sq"] += float(z @ z)
                     counts["zmp"] += 1
                 delivered = float(info.get("push_impulse_Ns", delivered))
+                command_speed = float(np.hypot(*info["command"][:2]))
             d = u.data
             power = float(np.abs(d.qfrc_actuator[leg] * d.qvel[leg]).sum())
             if math.isfinite(power):  # not after an unstable step
@@ -97,6 +98,13 @@ def run_episode(
         stride = 2 * (cfg.controller.gait.single_support + cfg.controller.gait.double_support)
         window = max(1, round(stride / dt))
         dist = path_length(np.array(coms), window) if coms else 0.0
+        pushes = getattr(u, "pushes", None)
+        first = pushes.history[0] if pushes is not None and pushes.history else None
+        last = max(1, round(1.0 / dt))  # steps in the last second
+        if len(coms) > last:  # planar CoM displacement over the last second (m/s)
+            last_speed = float(np.hypot(*(coms[-1] - coms[-1 - last]))) / (last * dt)
+        else:
+            last_speed = 0.0
         return {
             "seed": seed,
             "survived": term is None,
@@ -106,6 +114,9 @@ def run_episode(
             "distance_m": dist,
             "mass_g_N": mass_g,
             "push_delivered_Ns": delivered,
+            "push_start_s": None if first is None else float(first.t_start),
+            "last_second_speed_mps": last_speed,
+            "command_speed_mps": command_speed,
             **sums,
             **{f"n_{k}": v for k, v in counts.items()},
         }

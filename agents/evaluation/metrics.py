@@ -21,6 +21,11 @@
   episodes; τ·q̇ is sampled once per env step (50 Hz) from the env's ``data`` (an estimate of the
   500 Hz physics), m the simulated (possibly randomized) total mass.
 - ``mean_abs_residual``: mean |action| (clipped to [−1, 1] as the env applies it).
+- ``survival_ci``: the Wilson 95 % interval of ``survival_rate``; outside the push sweeps
+  ``vel_rms_ci_mps`` and ``com_rms_ci_m`` (bootstrap over episodes) and ``per_episode`` (each
+  episode's survival and velocity error sums, in index order: the paired comparisons).
+- The push benchmark (the ``push`` scenario): :mod:`agents.evaluation.push_metrics`; the keys
+  above about J50 are those of the fixed-phase sweeps (``push-sagittal``, ``push-lateral``).
 """
 
 from __future__ import annotations
@@ -28,7 +33,9 @@ from __future__ import annotations
 import math
 from typing import Any
 
+from agents.evaluation.push_metrics import push_benchmark_metrics
 from agents.evaluation.scenarios import Scenario
+from agents.evaluation.stats import bootstrap_rms_ci, wilson_interval
 
 __all__ = ["aggregate", "impulse_at_50", "impulse_at_50_bounds", "j50_bounds"]
 
@@ -105,7 +112,10 @@ def aggregate(episodes: list[dict[str, Any]], scenario: Scenario) -> dict[str, A
         "mean_episode_steps": total("steps") / len(episodes),
         "terminations": _count(e["termination"] for e in episodes if e["termination"]),
     }
-    if scenario.levels is not None:
+    out["survival_ci"] = list(wilson_interval(sum(e["survived"] for e in episodes), len(episodes)))
+    if scenario.swept:
+        out.update(push_benchmark_metrics(episodes, scenario))
+    elif scenario.levels is not None:
         curve = []
         for li, j in enumerate(scenario.levels):
             eps = [e for e in episodes if e["level"] == li]
@@ -137,6 +147,19 @@ def aggregate(episodes: list[dict[str, Any]], scenario: Scenario) -> dict[str, A
             for label, _ in scenario.directions
         }
         out["survival_curve"] = curve
+    else:  # one episode per index: CIs over episodes, and what a paired comparison needs
+        out["vel_rms_ci_mps"] = bootstrap_rms_ci(
+            [e["vel_sq"] for e in episodes], [e["n_vel"] for e in episodes]
+        )
+        out["com_rms_ci_m"] = bootstrap_rms_ci(
+            [e["com_sq"] for e in episodes], [e["n_com"] for e in episodes]
+        )
+        out["per_episode"] = {
+            "index": [e["index"] for e in episodes],
+            "survived": [int(e["survived"]) for e in episodes],
+            "vel_sq": [e["vel_sq"] for e in episodes],
+            "n_vel": [e["n_vel"] for e in episodes],
+        }
     return out
 
 

@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from agents.evaluation.metrics import j50_bounds
+from agents.evaluation.push_report import format_ci, plot_push_benchmark, push_lines
 from agents.evaluation.scenarios import METRICS
 
 
@@ -38,7 +39,21 @@ def format_result(result: dict[str, Any], key: str) -> str:
         b = j50_bounds(result)
         if b is not None:
             return f"> {b[0]:g}" if math.isinf(b[1]) else f"< {b[1]:g}"
+    ci = result.get(_CI_KEYS.get(key, ""))
+    if key == "survival_rate" and ci is not None:
+        return f"{100 * v:.0f} % [{100 * ci[0]:.0f}, {100 * ci[1]:.0f}]"
+    if ci is not None and v is not None:
+        return f"{format_value(v)} {format_ci(ci)}"
     return format_value(v)
+
+
+#: the CI beside a metric in a report's result (where the evaluation measured one)
+_CI_KEYS = {
+    "survival_rate": "survival_ci",
+    "vel_rms_mps": "vel_rms_ci_mps",
+    "com_rms_m": "com_rms_ci_m",
+    "push_impulse_50_Ns": "push_impulse_50_ci_Ns",
+}
 
 
 def print_report(report: dict[str, Any], console=None) -> None:
@@ -75,7 +90,8 @@ def print_report(report: dict[str, Any], console=None) -> None:
     rows = report.get("vs_plan_only") or []
     if rows:
         vs = Table(title="vs plan-only (same scenarios and seeds)")
-        for head in ("agent", "scenario", "metric", "plan-only", "agent value", "target", "met"):
+        heads = ("agent", "scenario", "metric", "plan-only", "agent value", "target", "met", "diff")
+        for head in heads:
             vs.add_column(head)
         for r in rows:
             met = {True: "[green]yes[/]", False: "[red]no[/]", None: "—"}[r["met"]]
@@ -86,10 +102,12 @@ def print_report(report: dict[str, Any], console=None) -> None:
                 r.get("plan_only_text", format_value(r["plan_only"])),
                 r.get("value_text", format_value(r["value"])),
             )
-            vs.add_row(*(escape(c) for c in cells), escape(r["target"]), met)
+            vs.add_row(*(escape(c) for c in cells), escape(r["target"]), met, r.get("noise") or "—")
         console.print(vs)
+    for line in push_lines(report):
+        console.print(escape(line))
     for r in report["results"]:
-        if "survival_curve" in r:
+        if "survival_curve" in r and "push_outcome" not in r:
             pts = "  ".join(f"{c['impulse_Ns']:g}:{c['survival']:.2f}" for c in r["survival_curve"])
             by_dir = r.get("push_impulse_50_by_direction_Ns") or {}
             j50 = ", ".join(f"{k} {format_value(v)}" for k, v in by_dir.items())
@@ -166,7 +184,8 @@ def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     written = []
-    push = [r for r in report["results"] if "survival_curve" in r]
+    written += plot_push_benchmark(report, out, short_label)
+    push = [r for r in report["results"] if "survival_curve" in r and "push_outcome" not in r]
     agents = list(dict.fromkeys(r["agent"] for r in report["results"]))
     if push:
         names = sorted({r["scenario"] for r in push})

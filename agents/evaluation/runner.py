@@ -7,6 +7,7 @@ identical to ``workers=1``, and the order the episodes finish in does not matter
 
 from __future__ import annotations
 
+import contextlib
 import re
 import sys
 import time
@@ -16,13 +17,22 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from agents.evaluation.compare import vs_plan_only
+from agents.evaluation.compare import push_comparisons, vs_plan_only
 from agents.evaluation.configs import config_as_json, config_diff, dotted
 from agents.evaluation.episode import make_env, run_episode
 from agents.evaluation.loading import clear_cache, init_worker, load_checkpoints
 from agents.evaluation.metrics import aggregate
 from agents.evaluation.priors import agent_interface, baseline_agents, with_shared
-from agents.evaluation.scenarios import EVAL_ENV, Scenario, build_suite, episode_seed
+from agents.evaluation.scenarios import (
+    EVAL_ENV,
+    PUSH_EPISODES,
+    PUSH_LEVEL_STEP,
+    PUSH_SPEED,
+    Scenario,
+    build_suite,
+    episode_seed,
+    sweep_done,
+)
 from agents.evaluation.specs import AgentSpec, unique_names
 from agents.versions import versions
 from lipgym.envs import make_config
@@ -63,10 +73,11 @@ def _run_job(job: tuple[int, int, int | None, int]) -> dict[str, Any]:
 
 
 class _Progress:
-    """``episodes done / total``, elapsed and ETA on stderr, at most every ``every_s``."""
+    """``episodes done / total``, elapsed and ETA on stderr, at most every ``every_s`` (the
+    total grows while push sweeps are extended)."""
 
-    def __init__(self, total: int, enabled: bool, every_s: float = 5.0) -> None:
-        self.total, self.enabled, self.every_s = total, enabled and total > 0, every_s
+    def __init__(self, enabled: bool, every_s: float = 5.0) -> None:
+        self.total, self.enabled, self.every_s = 0, enabled, every_s
         self.done, self.t0, self.last = 0, time.perf_counter(), -float("inf")
 
     def step(self) -> None:
@@ -84,29 +95,63 @@ class _Progress:
         )
 
 
-def _run_jobs(jobs: list, workers: int, progress: bool) -> list[dict[str, Any]]:
+@contextlib.contextmanager
+def _executor(workers: int, progress: _Progress):
+    """A function running a list of jobs (in ``workers`` forked processes) into records."""
     import multiprocessing
 
     import torch
 
-    bar = _Progress(len(jobs), progress)
-    out = []
+    def drain(results) -> list[dict[str, Any]]:
+        out = []
+        for rec in results:
+            out.append(rec)
+            progress.step()
+        return out
+
     if workers <= 1:
         threads = torch.get_num_threads()
         torch.set_num_threads(1)  # as in the workers: the same floating-point results
+        clear_cache()
+
+        def run_here(jobs: list) -> list[dict[str, Any]]:
+            progress.total += len(jobs)
+            return drain(map(_run_job, jobs))
+
         try:
-            clear_cache()
-            for j in jobs:
-                out.append(_run_job(j))
-                bar.step()
-            return out
+            yield run_here
         finally:
             torch.set_num_threads(threads)
+        return
     with multiprocessing.get_context("fork").Pool(workers, initializer=init_worker) as pool:
-        for rec in pool.imap_unordered(_run_job, jobs, chunksize=1):
-            out.append(rec)
-            bar.step()
-    return out
+
+        def run(jobs: list) -> list[dict[str, Any]]:
+            progress.total += len(jobs)
+            return drain(pool.imap_unordered(_run_job, jobs, chunksize=1))
+
+        yield run
+
+
+#: levels the push benchmark runs first (2–8 N·s with the default step), then one or two more
+#: per round for each agent until :func:`sweep_done`
+_FIRST_LEVELS = 4
+
+
+def _next_levels(
+    records: list[dict[str, Any]], a: int, s: int, scenario: Scenario, episodes: int
+) -> list[int]:
+    """The levels to run next in agent ``a``'s sweep of scenario ``s`` ([] when it is done)."""
+    survival, pushed = [], False
+    for li in range(len(scenario.levels)):
+        eps = [r for r in records if r["agent"] == a and r["scenario"] == s and r["level"] == li]
+        if not eps:
+            break
+        survival.append(sum(r["survived"] for r in eps) / episodes)
+        pushed = pushed or any(r["push_delivered_Ns"] > 0 for r in eps)
+    if sweep_done(survival) or len(survival) == len(scenario.levels) or not pushed:
+        return []  # (no push delivered: a max_episode_steps cap ends the episodes before it)
+    more = 2 if survival and survival[-1] > 0.5 else 1  # far from 0: two at a time
+    return list(range(len(survival), min(len(survival) + more, len(scenario.levels))))
 
 
 def _skip_reason(scenario: Scenario) -> str | None:
@@ -159,6 +204,9 @@ def evaluate(
     max_episode_steps: int | None = None,
     own_baseline: bool | None = None,
     progress: bool = False,
+    push_episodes: int = PUSH_EPISODES,
+    push_speed: float = PUSH_SPEED,
+    push_level_step: float = PUSH_LEVEL_STEP,
 ) -> dict[str, Any]:
     """Run the evaluation; the report (the JSON layout).
 
@@ -175,8 +223,15 @@ def evaluate(
             checkpoint acts on another controller than the shared one
             (:func:`agents.evaluation.priors.baseline_agents`).
         progress: print episodes done / total and the ETA to stderr while it runs.
+        push_episodes: the push benchmark's episodes (draws) per level, >= 1.
+        push_speed: the forward command of the push suites (m/s).
+        push_level_step: the push benchmark's level spacing (N·s).
     """
-    for name, value in (("episodes", episodes), ("workers", workers)):
+    for name, value in (
+        ("episodes", episodes),
+        ("workers", workers),
+        ("push_episodes", push_episodes),
+    ):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
     t0 = time.perf_counter()
@@ -196,6 +251,10 @@ def evaluate(
             torso_mass=float(robot.model.body_mass[torso]),
             friction=float(robot.model.geom_friction[robot.floor_geom_id, 0]),
             physics_dt=float(robot.model.opt.timestep),
+            push_episodes=push_episodes,
+            seed=int(seed),
+            push_speed=push_speed,
+            push_level_step=push_level_step,
         )
     ]
     _STATE["scenarios"] = scenarios
@@ -208,14 +267,35 @@ def evaluate(
         if reason:
             skipped[sc.name] = reason
     live = [i for i, sc in enumerate(scenarios) if sc.name not in skipped]
+
+    def n_episodes(s: int) -> int:
+        return len(scenarios[s].draws) if scenarios[s].swept else episodes
+
     jobs = [
         (a, s, level, i)
         for s in live
         for a in range(len(agents))
-        for level in (range(len(scenarios[s].levels)) if scenarios[s].levels else [None])
-        for i in range(episodes)
+        for level in (
+            range(min(_FIRST_LEVELS, len(scenarios[s].levels)))
+            if scenarios[s].swept
+            else range(len(scenarios[s].levels))
+            if scenarios[s].levels
+            else [None]
+        )
+        for i in range(n_episodes(s))
     ]
-    records = _run_jobs(jobs, workers, progress)
+    with _executor(workers, _Progress(progress)) as run:
+        records = run(jobs)
+        while jobs:  # extend each push benchmark sweep until survival is 0 twice running
+            jobs = [
+                (a, s, level, i)
+                for s in live
+                if scenarios[s].swept
+                for a in range(len(agents))
+                for level in _next_levels(records, a, s, scenarios[s], n_episodes(s))
+                for i in range(n_episodes(s))
+            ]
+            records += run(jobs)
     results = []
     for s in live:
         for a, agent in enumerate(agents):
@@ -228,6 +308,8 @@ def evaluate(
         "suite": suite,
         "seed": int(seed),
         "episodes_per_scenario": episodes,
+        "push_episodes": push_episodes,
+        "push_speed_mps": push_speed,
         "episode_seeds": [episode_seed(seed, i) for i in range(episodes)],
         "workers": workers,
         "env_kwargs": _STATE["env_kwargs"],
@@ -242,6 +324,7 @@ def evaluate(
         "wall_s": time.perf_counter() - t0,
     }
     report["vs_plan_only"] = vs_plan_only(report)
+    report["push_vs_plan_only"] = push_comparisons(report)
     return report
 
 

@@ -1,4 +1,16 @@
-"""Evaluation scenarios and suites: env overrides, commands, seeds, push sweeps."""
+"""Evaluation scenarios and suites: env overrides, commands, seeds, push sweeps.
+
+The push benchmark (suite ``push``, scenario ``push``): walking at :data:`PUSH_SPEED` forward,
+one 0.1 s push at the pelvis per episode, its start drawn uniformly over one full stride after
+the start ramp (the stride from the 4th step's lift-off: single and double support, either
+foot) and its direction uniformly on the circle (heading frame); the episode ends
+:data:`SURVIVE_AFTER` s after the push start. The draws of episode ``i`` (start, direction, and
+the env seed ``episode_seed(seed, i)``) are the same for every agent and impulse level: paired.
+The impulse levels step by :data:`PUSH_LEVEL_STEP` from it and are extended for each agent until
+its survival is 0 at two consecutive levels (:func:`sweep_done`), up to :data:`PUSH_MAX_IMPULSE`.
+The suite ``push-fixed-phase`` keeps the one-instant sweeps (``push-sagittal``,
+``push-lateral``: 30 % into the 4th single support, fixed levels, two directions each).
+"""
 
 from __future__ import annotations
 
@@ -12,13 +24,18 @@ import numpy as np
 from lipgym.envs.config import WalkEnvConfig
 
 EVAL_ENV = "lipgym/G1Walk-v0"
-SUITES = ("flat", "speed", "push", "mismatch", "rough")
+SUITES = ("flat", "speed", "push", "mismatch", "rough", "push-fixed-phase")
+#: the suites of ``--suite all``
+ALL_SUITES = ("flat", "speed", "push", "mismatch", "rough")
 SPEEDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)  # m/s, the speed suite
 PUSH_SPEED = 0.25  # m/s forward in the push scenarios
 PUSH_LEVELS = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)  # N·s
 PUSH_STEP = 4  # the pushed step (1 = the first swing): its single support is 3.2–3.8 s
 PUSH_PHASE = 0.3  # push start, fraction of that single support
 SURVIVE_AFTER = 3.0  # s after the push start; the episode ends then (so one push only)
+PUSH_LEVEL_STEP = 2.0  # N·s between the push benchmark's levels (its first level too)
+PUSH_MAX_IMPULSE = 60.0  # N·s: the push benchmark's sweep stops here at the latest
+PUSH_EPISODES = 24  # episodes per level of the push benchmark (draws of phase and direction)
 PUSH_DIRECTIONS = {
     "push-sagittal": (("forward", 0.0), ("backward", math.pi)),
     "push-lateral": (("left", math.pi / 2), ("right", -math.pi / 2)),
@@ -49,6 +66,10 @@ class Scenario:
         levels: push impulses (N·s) swept, each with ``episodes`` episodes; None: no sweep.
         directions: ``(label, angle)`` push directions; episode ``i`` uses ``i mod len``.
         optional: an env error for it (NotImplementedError/ValueError) skips it, not the run.
+        draws: the push benchmark's episodes, ``(push start (s, plan time), direction (rad,
+            heading frame), episode steps)`` of episode ``i``; its levels are swept for each
+            agent until :func:`sweep_done`. None: pushes (if any) as ``overrides`` and
+            ``directions`` say.
     """
 
     name: str
@@ -57,29 +78,81 @@ class Scenario:
     levels: tuple[float, ...] | None = None
     directions: tuple[tuple[str, float], ...] | None = None
     optional: bool = False
+    draws: tuple[tuple[float, float, int], ...] | None = None
 
     def episode_overrides(self, level: int | None, index: int) -> dict[str, Any]:
-        """The overrides of one episode: the scenario's plus its push impulse and direction."""
+        """The overrides of one episode: the scenario's plus its push impulse, direction (and,
+        in the push benchmark, start and length)."""
         out = dict(self.overrides)
-        if self.levels is not None and level is not None:
-            j = self.levels[level]
+        if self.levels is None or level is None:
+            return out
+        j = self.levels[level]
+        if self.draws is not None:
+            t, angle, steps = self.draws[index % len(self.draws)]
+            out.update(push_interval_range=(t, t), max_episode_steps=steps)
+        else:
             _, angle = self.directions[index % len(self.directions)]
-            out.update(push_impulse_range=(j, j), push_angle_range=(angle, angle))
+        out.update(push_impulse_range=(j, j), push_angle_range=(angle, angle))
         return out
+
+    @property
+    def swept(self) -> bool:
+        """Whether its levels are extended per agent (the push benchmark)."""
+        return self.draws is not None
 
     def describe(self) -> dict[str, Any]:
         return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
 
 
-def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int = PUSH_STEP) -> float:
-    """Start (plan time, s) of the push: ``PUSH_PHASE`` into step ``push_step``'s single support,
-    half a physics step before a physics step (on the grid itself rounding drops a substep)."""
+def _lift_off(cfg: WalkEnvConfig, push_step: int) -> float:
+    """Lift-off (plan time, s) of step ``push_step`` (1: the first swing)."""
     if isinstance(push_step, bool) or not isinstance(push_step, int) or push_step < 1:
         raise ValueError(f"push_step must be an integer >= 1 (1: the first swing), got {push_step}")
     gait = cfg.controller.gait
-    t_lift = gait.start_duration + (push_step - 1) * (gait.single_support + gait.double_support)
-    t = t_lift + PUSH_PHASE * gait.single_support
+    return gait.start_duration + (push_step - 1) * (gait.single_support + gait.double_support)
+
+
+def _on_grid(t: float, physics_dt: float) -> float:
+    """``t`` moved to half a physics step before a physics step (on the grid itself, rounding
+    would drop a substep of the push)."""
     return round(round(t / physics_dt) * physics_dt - 0.5 * physics_dt, 6)
+
+
+def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int = PUSH_STEP) -> float:
+    """Start (plan time, s) of the fixed-phase push: ``PUSH_PHASE`` into step ``push_step``'s
+    single support, on the physics grid (:func:`_on_grid`)."""
+    t = _lift_off(cfg, push_step) + PUSH_PHASE * cfg.controller.gait.single_support
+    return _on_grid(t, physics_dt)
+
+
+def push_draws(
+    cfg: WalkEnvConfig, physics_dt: float, episodes: int, seed: int, push_step: int = PUSH_STEP
+) -> tuple[tuple[float, float, int], ...]:
+    """The push benchmark's draws: for episode ``i``, ``(start, direction, steps)``: the push
+    start uniform over the stride from step ``push_step``'s lift-off (s, on the physics grid),
+    the direction uniform in [−π, π) (rad, heading frame) and the episode length ending
+    :data:`SURVIVE_AFTER` after the start (env steps); from ``SeedSequence([seed, i, 1])``,
+    so an episode's draw does not depend on how many there are."""
+    t0 = _lift_off(cfg, push_step)
+    stride = 2.0 * cfg.controller.gait.step_duration
+    if t0 <= SURVIVE_AFTER - 0.1:  # the env pushes again one push interval after the first
+        raise ValueError(
+            f"push_step {push_step} lifts off at {t0:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} "
+            "s: a second push would fall inside the episode; push a later step"
+        )
+    out = []
+    for i in range(episodes):
+        rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(i), 1]))
+        t = _on_grid(t0 + stride * float(rng.uniform()), physics_dt)
+        angle = float(rng.uniform(-math.pi, math.pi))
+        steps = math.ceil(round((t + SURVIVE_AFTER) / cfg.control_dt, 6))
+        out.append((t, angle, steps))
+    return tuple(out)
+
+
+def sweep_done(survival: list[float]) -> bool:
+    """Whether a push benchmark sweep may stop: survival 0 at the last two levels run."""
+    return len(survival) >= 2 and survival[-1] == 0.0 and survival[-2] == 0.0
 
 
 def build_suite(
@@ -89,38 +162,60 @@ def build_suite(
     friction: float,
     physics_dt: float,
     push_step: int = PUSH_STEP,
+    push_episodes: int = PUSH_EPISODES,
+    seed: int = 0,
+    push_speed: float = PUSH_SPEED,
+    push_level_step: float = PUSH_LEVEL_STEP,
 ) -> list[Scenario]:
-    """The scenarios of ``suite`` (or of every suite for ``"all"``).
+    """The scenarios of ``suite`` (or of every suite of :data:`ALL_SUITES` for ``"all"``).
 
     Args:
         base: the evaluation's env config before scenario overrides (sets the push timing).
         torso_mass: nominal torso mass (kg): the mismatch adds 20 % of it.
         friction: nominal floor friction, the pinned value in the other mismatch scenarios.
         physics_dt: the model's physics step (s).
-        push_step: the pushed step of the push suite (a gait with shorter steps than the
-            registered one may need a later one, see the error).
+        push_step: the pushed step (the fixed-phase suite) or the first step of the pushed
+            stride (the push benchmark); a gait with shorter steps may need a later one.
+        push_episodes: the push benchmark's draws (episodes per level).
+        seed: the evaluation's base seed (the push benchmark's draws).
+        push_speed: the forward command of both push suites (m/s).
+        push_level_step: the push benchmark's level spacing, and its first level (N·s).
     """
+    kw = dict(
+        push_step=push_step,
+        push_episodes=push_episodes,
+        seed=seed,
+        push_speed=push_speed,
+        push_level_step=push_level_step,
+    )
     if suite == "all":
         return [
             s
-            for name in SUITES
-            for s in build_suite(name, base, torso_mass, friction, physics_dt, push_step)
+            for name in ALL_SUITES
+            for s in build_suite(name, base, torso_mass, friction, physics_dt, **kw)
         ]
+    straight = {"vy_range": (0.0, 0.0), "yaw_rate_range": (0.0, 0.0)}
     if suite == "flat":
         return [Scenario("flat")]
     if suite == "speed":
         return [
-            Scenario(
-                f"speed-{v:g}",
-                overrides={
-                    "vx_range": (v, v),
-                    "vy_range": (0.0, 0.0),
-                    "yaw_rate_range": (0.0, 0.0),
-                },
-            )
-            for v in SPEEDS
+            Scenario(f"speed-{v:g}", overrides={"vx_range": (v, v), **straight}) for v in SPEEDS
         ]
+    pushed = {"vx_range": (push_speed, push_speed), **straight, "push": True}
     if suite == "push":
+        if not (math.isfinite(push_level_step) and 0.1 <= push_level_step <= 20.0):
+            raise ValueError(f"push_level_step must be in [0.1, 20] N·s, got {push_level_step}")
+        if (
+            isinstance(push_episodes, bool)
+            or not isinstance(push_episodes, int)
+            or push_episodes < 1
+        ):
+            raise ValueError(f"push_episodes must be an integer >= 1, got {push_episodes}")
+        n = math.floor(round(PUSH_MAX_IMPULSE / push_level_step, 6))
+        levels = tuple(round(push_level_step * (k + 1), 6) for k in range(n))
+        draws = push_draws(base, physics_dt, push_episodes, seed, push_step)
+        return [Scenario("push", overrides=pushed, levels=levels, draws=draws)]
+    if suite == "push-fixed-phase":
         t = push_time(base, physics_dt, push_step)
         steps = math.ceil(round((t + SURVIVE_AFTER) / base.control_dt, 6))
         if not t + SURVIVE_AFTER < 2 * t + 0.1:  # the env pushes again push_interval after
@@ -128,14 +223,7 @@ def build_suite(
                 f"push_step {push_step} pushes at {t:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} s: "
                 "a second push would fall inside the episode; push a later step"
             )
-        common = {
-            "vx_range": (PUSH_SPEED, PUSH_SPEED),
-            "vy_range": (0.0, 0.0),
-            "yaw_rate_range": (0.0, 0.0),
-            "push": True,
-            "push_interval_range": (t, t),
-            "max_episode_steps": steps,
-        }
+        common = {**pushed, "push_interval_range": (t, t), "max_episode_steps": steps}
         return [
             Scenario(name, overrides=common, levels=PUSH_LEVELS, directions=dirs)
             for name, dirs in PUSH_DIRECTIONS.items()
@@ -162,15 +250,15 @@ def build_suite(
 
 
 def push_scenario(name: str, base: WalkEnvConfig, robot, push_step: int = PUSH_STEP) -> Scenario:
-    """The push suite's scenario ``name`` (a key of :data:`PUSH_DIRECTIONS`) for the env config
-    ``base``, on ``robot``'s model (a :class:`lipgym.robots.RobotModel`)."""
+    """The fixed-phase push suite's scenario ``name`` (a key of :data:`PUSH_DIRECTIONS`) for the
+    env config ``base``, on ``robot``'s model (a :class:`lipgym.robots.RobotModel`)."""
     if name not in PUSH_DIRECTIONS:
         raise ValueError(f"scenario must be one of {sorted(PUSH_DIRECTIONS)}, got {name!r}")
     model = robot.model
     (scenario,) = [
         s
         for s in build_suite(
-            "push",
+            "push-fixed-phase",
             base,
             torso_mass=float(model.body_mass[model.body("torso_link").id]),
             friction=float(model.geom_friction[robot.floor_geom_id, 0]),
