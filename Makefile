@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: evaluate results curves plots train figures test lint bench clean
+.PHONY: evaluate results push-benchmark curves plots train figures test lint bench clean
 NPROC := $(shell nproc 2>/dev/null || echo 2)
 
 $(STAMP): pyproject.toml constraints.txt
@@ -21,39 +21,42 @@ evaluate: $(STAMP)
 		--json results/eval.json --csv results/eval.csv --plot results
 
 EVAL := MUJOCO_GL=egl $(PY) evaluate.py --episodes 20 --workers $(NPROC)
+# the suites of the stored reports: every suite, with the push sweeps at one instant of the gait
+REPORT_SUITES := flat,speed,push-fixed-phase,mismatch,rough
 ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward
 # the full 20-episode evaluations, learning curves and push traces behind docs/results.md
 # (hours on 2 cores); every command writes the report and the figures the docs cite
 results: $(STAMP)
-	$(EVAL) checkpoints/residual-ppo-dcm4 --suite all --json docs/results/shipped_dcm4.json \
+	$(EVAL) checkpoints/residual-ppo-dcm4 --suite $(REPORT_SUITES) --json docs/results/shipped_dcm4.json \
 		--csv docs/results/shipped_dcm4.csv --plot docs/figures/results/shipped-dcm4
-	$(EVAL) checkpoints/ablations/residual-ppo-step-adjust --suite all \
+	$(EVAL) checkpoints/ablations/residual-ppo-step-adjust --suite $(REPORT_SUITES) \
 		--json docs/results/shipped_step_adjust.json --csv docs/results/shipped_step_adjust.csv \
 		--plot docs/figures/results/shipped-step-adjust
-	$(EVAL) checkpoints/residual-ppo --suite all --json docs/results/eval.json \
+	$(EVAL) checkpoints/residual-ppo --suite $(REPORT_SUITES) --json docs/results/eval.json \
 		--csv docs/results/eval.csv --plot docs/figures/results
-	$(EVAL) $(ABLATIONS) --suite push,mismatch,flat --json docs/results/ablations.json \
+	$(EVAL) $(ABLATIONS) --suite push-fixed-phase,mismatch,flat --json docs/results/ablations.json \
 		--csv docs/results/ablations.csv --plot docs/figures/results/ablations
-	$(EVAL) checkpoints/residual-ppo --suite push,flat,speed,mismatch \
+	$(EVAL) checkpoints/residual-ppo --suite push-fixed-phase,flat,speed,mismatch \
 		--env-kwargs controller=step-adjust --json docs/results/step_adjust.json \
 		--csv docs/results/step_adjust.csv --plot docs/figures/results/step-adjust
-	$(EVAL) checkpoints/residual-ppo --no-own-baseline --suite push \
+	$(EVAL) checkpoints/residual-ppo --no-own-baseline --suite push-fixed-phase \
 		--env-kwargs controller=step-adjust controller.step_adjust.step_timing=true \
 		--json docs/results/step_timing.json
-	$(EVAL) checkpoints/residual-ppo --no-own-baseline --suite push \
+	$(EVAL) checkpoints/residual-ppo --no-own-baseline --suite push-fixed-phase \
 		--env-kwargs controller=step-timing --json docs/results/step_timing_sagittal.json
-	$(EVAL) checkpoints/ablations/residual-ppo-step-adjust --no-own-baseline --suite push \
+	$(EVAL) checkpoints/ablations/residual-ppo-step-adjust --no-own-baseline --suite push-fixed-phase \
 		--env-kwargs controller=step-timing-dcm4 --json docs/results/dcm_gain4_push.json
-	$(EVAL) checkpoints/ablations/hybrid-timing --suite all --json docs/results/hybrid_timing.json \
+	$(EVAL) checkpoints/ablations/hybrid-timing --suite $(REPORT_SUITES) --json docs/results/hybrid_timing.json \
 		--csv docs/results/hybrid_timing.csv --plot docs/figures/results/hybrid-timing
 	$(EVAL) checkpoints/ablations/hybrid-timing --no-own-baseline \
-		--suite push,flat,speed,mismatch --json docs/results/hybrid_timing_steps_only.json \
+		--suite push-fixed-phase,flat,speed,mismatch --json docs/results/hybrid_timing_steps_only.json \
 		--env-kwargs residual_scale=0.0
-	$(EVAL) checkpoints/ablations/hybrid-timing --no-own-baseline --suite push \
+	$(EVAL) checkpoints/ablations/hybrid-timing --no-own-baseline --suite push-fixed-phase \
 		--json docs/results/hybrid_timing_joints_only.json \
 		--env-kwargs plan_step_scale=0.0 plan_zmp_scale=0.0
-	$(EVAL) checkpoints/ablations/plan-timing --suite all --json docs/results/plan_timing.json \
+	$(EVAL) checkpoints/ablations/plan-timing --suite $(REPORT_SUITES) --json docs/results/plan_timing.json \
 		--csv docs/results/plan_timing.csv --plot docs/figures/results/plan-timing
+	$(MAKE) push-benchmark
 	$(MAKE) curves
 	for d in left:8 right:10 forward:12 backward:12; do \
 		MUJOCO_GL=egl $(PY) -m agents.tools.push_trace checkpoints/residual-ppo \
@@ -62,6 +65,15 @@ results: $(STAMP)
 	done
 	cp docs/results/eval.json checkpoints/residual-ppo/eval.json
 	cp docs/results/shipped_dcm4.json checkpoints/residual-ppo-dcm4/eval.json
+
+# the push benchmark (random phase and direction, paired draws, 24 episodes per level) on the
+# shipped policy with both baselines, and on the from-scratch ablation
+push-benchmark: $(STAMP)
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-dcm4 --suite push --workers $(NPROC) \
+		--json docs/results/push_benchmark.json --plot docs/figures/results/push-benchmark
+	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/scratch --suite push --workers $(NPROC) \
+		--json docs/results/push_benchmark_scratch.json \
+		--plot docs/figures/results/push-benchmark-scratch
 
 # the learning curves of the kept checkpoints (each beside plan-only on its evaluation episodes)
 curves: $(STAMP)

@@ -22,10 +22,15 @@ controller (``--own-baseline`` / ``--no-own-baseline`` force it).
 
 Suites (:mod:`agents.evaluation.scenarios`): ``flat`` (the default command range of
 G1Walk-v0, 1000 steps = 20 s), ``speed`` (``speed-0.1`` … ``speed-0.6``: forward command in m/s),
-``push`` (``push-sagittal``, ``push-lateral``: 0.25 m/s forward, one 0.1 s push 30 % into the
-single support of the 4th step, the episode ends 3 s later; impulses 2–20 N·s swept with
-``--episodes`` episodes per level, alternating forward/backward or left/right), ``mismatch``
-(torso mass +20 %, friction 0.4, PD gains −20 %), ``rough`` (``terrain="rough"``).
+``push`` (the push benchmark: 0.25 m/s forward (``--push-speed``), one 0.1 s push per episode at
+a random instant of a stride and in a random direction, the same draws for every agent and
+level, ``--push-episodes`` per level (24), levels from 2 N·s in steps of 2 until survival is 0
+at two consecutive levels; a logistic J50 with its bootstrap CI, pooled and per direction
+sector, and the paired comparison with plan-only), ``mismatch`` (torso mass +20 %, friction
+0.4, PD gains −20 %), ``rough`` (``terrain="rough"``), and ``push-fixed-phase`` (the sweeps at
+one instant, 30 % into the 4th single support: ``push-sagittal``, ``push-lateral``, 2–20 N·s,
+``--episodes`` per level; not in ``all``). Every survival rate carries its Wilson interval, the
+walking errors a bootstrap CI. ``--quick``: 3 episodes, 8 push draws, levels 4 N·s apart.
 Episode ``i`` of every agent, scenario and level has the env seed ``episode_seed(S, i)``, so the
 comparison is paired and ``--workers W`` gives the results of ``--workers 1``. Progress
 (episodes done / total, ETA) goes to stderr.

@@ -44,9 +44,8 @@ def push_lines(report: dict[str, Any]) -> list[str]:
         if "push_outcome" not in r:
             continue
         walk = r.get("still_walking_rate")
-        walk_text = (
-            "—" if walk is None else f"{100 * walk:.0f} % {format_ci(r['still_walking_ci'])}"
-        )
+        lo, hi = r["still_walking_ci"]
+        walk_text = "—" if walk is None else f"{100 * walk:.0f} % [{100 * lo:.0f}, {100 * hi:.0f}]"
         dv = r.get("push_dv_50_mps")
         out.append(
             f"{r['agent']} {r['scenario']}: J50 {_j50_text(r)} N·s"

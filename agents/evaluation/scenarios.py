@@ -3,7 +3,8 @@
 The push benchmark (suite ``push``, scenario ``push``): walking at :data:`PUSH_SPEED` forward,
 one 0.1 s push at the pelvis per episode, its start drawn uniformly over one full stride after
 the start ramp (the stride from the 4th step's lift-off: single and double support, either
-foot) and its direction uniformly on the circle (heading frame); the episode ends
+foot) and its direction uniformly on the circle (heading frame; both stratified,
+:func:`push_draws`); the episode ends
 :data:`SURVIVE_AFTER` s after the push start. The draws of episode ``i`` (start, direction, and
 the env seed ``episode_seed(seed, i)``) are the same for every agent and impulse level: paired.
 The impulse levels step by :data:`PUSH_LEVEL_STEP` from it and are extended for each agent until
@@ -128,11 +129,16 @@ def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int = PUSH_STEP)
 def push_draws(
     cfg: WalkEnvConfig, physics_dt: float, episodes: int, seed: int, push_step: int = PUSH_STEP
 ) -> tuple[tuple[float, float, int], ...]:
-    """The push benchmark's draws: for episode ``i``, ``(start, direction, steps)``: the push
-    start uniform over the stride from step ``push_step``'s lift-off (s, on the physics grid),
-    the direction uniform in [−π, π) (rad, heading frame) and the episode length ending
-    :data:`SURVIVE_AFTER` after the start (env steps); from ``SeedSequence([seed, i, 1])``,
-    so an episode's draw does not depend on how many there are."""
+    """The push benchmark's draws: for episode ``i``, ``(start, direction, steps)``.
+
+    The start is uniform over the stride from step ``push_step``'s lift-off (s, on the physics
+    grid), the direction uniform on the circle (rad, heading frame, in [−π, π)), the length
+    ends :data:`SURVIVE_AFTER` after the start (env steps). Both are stratified, so that few
+    episodes still cover the stride and every direction evenly: episode ``i`` pushes in the 90°
+    sector ``i mod 4`` (forward, left, backward, right: uniform inside it), and the starts fall
+    one in each of ``episodes`` equal parts of the stride, in an order shuffled independently
+    of the sectors. From ``SeedSequence([seed, 1])``: the same for every agent and level.
+    """
     t0 = _lift_off(cfg, push_step)
     stride = 2.0 * cfg.controller.gait.step_duration
     if t0 <= SURVIVE_AFTER - 0.1:  # the env pushes again one push interval after the first
@@ -140,11 +146,15 @@ def push_draws(
             f"push_step {push_step} lifts off at {t0:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} "
             "s: a second push would fall inside the episode; push a later step"
         )
+    rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))
+    part = rng.permutation(episodes)  # which part of the stride each episode's start is in
+    phase = (part + rng.uniform(size=episodes)) / episodes
+    offset = rng.uniform(-math.pi / 4, math.pi / 4, size=episodes)
     out = []
     for i in range(episodes):
-        rng = np.random.default_rng(np.random.SeedSequence([int(seed), int(i), 1]))
-        t = _on_grid(t0 + stride * float(rng.uniform()), physics_dt)
-        angle = float(rng.uniform(-math.pi, math.pi))
+        t = _on_grid(t0 + stride * float(phase[i]), physics_dt)
+        a = (i % 4) * math.pi / 2 + float(offset[i])  # sectors at 0, π/2, π, 3π/2
+        angle = math.atan2(math.sin(a), math.cos(a))
         steps = math.ceil(round((t + SURVIVE_AFTER) / cfg.control_dt, 6))
         out.append((t, angle, steps))
     return tuple(out)
