@@ -15,6 +15,7 @@ from lipgym.errors import CheckpointError, ConfigError
 
 __all__ = [
     "add_env_kwargs",
+    "add_trust_pickle",
     "bounded_int",
     "env_kwargs_from_args",
     "parse_env_kwargs",
@@ -66,6 +67,17 @@ def add_env_kwargs(parser: argparse.ArgumentParser) -> None:
         default=None,
         help="env options: key=value items (dotted for nested ones, e.g. "
         "controller=step-timing-dcm4 controller.stabilizer.dcm_gain=4.0) or one JSON object",
+    )
+
+
+def add_trust_pickle(parser: argparse.ArgumentParser) -> None:
+    """Add ``--trust-pickle``: load pickle-based checkpoints (SB3 zips, VecNormalize pickles) of
+    runs this machine did not write (they can run code when loaded)."""
+    parser.add_argument(
+        "--trust-pickle",
+        action="store_true",
+        help="load pickle-based checkpoints of runs this machine did not write; loading a "
+        "pickle can run code from it (a checkpoint's safe files never need this)",
     )
 
 

@@ -204,8 +204,16 @@ def test_workers_give_identical_results(trained_run):
     assert [r["agent"] for r in one["results"]] == ["plan-only", "run"]
 
 
+def _pickles_only(run):
+    """The run without its safe files: evaluation reads its (trusted) pickles."""
+    for stem in (run / "final_model", run / "best" / "best_model"):
+        for suffix in (".safetensors", ".json"):
+            stem.with_suffix(suffix).unlink(missing_ok=True)
+    return run
+
+
 def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
-    run = copy_run(trained_run, tmp_path / "corrupt")
+    run = _pickles_only(copy_run(trained_run, tmp_path / "corrupt"))
     zpath = run / "final_model.zip"
     data = zpath.read_bytes()
     with zipfile.ZipFile(zpath) as zf:  # inside policy.pth: the end record left is that of
@@ -214,7 +222,7 @@ def test_corrupt_checkpoint_names_the_file(trained_run, tmp_path):
         zpath.write_bytes(data[:size])
         with pytest.raises(CheckpointError, match=re.escape(f"{zpath}")):
             runner.evaluate([run], episodes=1, max_episode_steps=5)
-    run2 = copy_run(trained_run, tmp_path / "corrupt_norm")
+    run2 = _pickles_only(copy_run(trained_run, tmp_path / "corrupt_norm"))
     npath = run2 / "final_model_vecnormalize.pkl"
     npath.write_bytes(npath.read_bytes()[:100])
     with pytest.raises(CheckpointError, match=re.escape(f"{npath}")):

@@ -69,7 +69,8 @@ def test_curves_each_run_gets_its_own_plan_only_line(trained_run, tmp_path, monk
 
 def test_ship_copies_one_checkpoint(trained_run, tmp_path):
     from agents.tools.ship import ship
-    from agents.training.checkpoints import find_checkpoint, load_model
+    from agents.training.checkpoints import find_checkpoint
+    from agents.training.safe_checkpoint import load_safe
 
     with pytest.raises(ValueError, match="max-mb"):
         ship(trained_run, tmp_path / "big", step="2048", max_mb=0.01)
@@ -78,7 +79,8 @@ def test_ship_copies_one_checkpoint(trained_run, tmp_path):
         ship(trained_run, tmp_path / "bad", step="latest")
     out = ship(trained_run, tmp_path / "shipped", step="2048")
     names = {p.relative_to(out).as_posix() for p in out.rglob("*") if p.is_file()}
-    assert {"final_model.zip", "final_model_vecnormalize.pkl", "config.json"} <= names
+    assert {"final_model.safetensors", "final_model.json", "config.json"} <= names
+    assert not any(n.endswith((".zip", ".pkl")) for n in names)  # no pickle is shipped
     assert "eval/evaluations.npz" in names and not any(n.startswith("tb/") for n in names)
     # no event files shipped, the same learning curves: the training return as JSON
     from agents.tools.curves import load_run
@@ -89,7 +91,8 @@ def test_ship_copies_one_checkpoint(trained_run, tmp_path):
     cfg = json.loads((out / "config.json").read_text())
     assert cfg["shipped_from"]["num_timesteps"] == 2048
     assert 0 < cfg["shipped_from"]["wall_time_s"] < 600
-    assert load_model(find_checkpoint(out), "ppo").num_timesteps == 2048
+    assert find_checkpoint(out) == out / "final_model.safetensors"
+    assert load_safe(find_checkpoint(out)).num_timesteps == 2048
 
 
 def test_last_checkpoints_are_the_latest_periodic_ones(trained_run, tmp_path):

@@ -46,7 +46,13 @@ from typing import Any
 
 import gymnasium as gym
 
-from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args, run_command
+from agents.cli import (
+    add_env_kwargs,
+    add_trust_pickle,
+    bounded_int,
+    env_kwargs_from_args,
+    run_command,
+)
 from agents.evaluation.loading import shipped_checkpoints
 from agents.evaluation.report import print_report, write_csv, write_plots
 from agents.evaluation.runner import evaluate, write_videos
@@ -160,6 +166,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="each run directory given stands for its last N periodic checkpoints "
         "(checkpoints/step_<n>.zip), e.g. the candidates of a selection rule",
     )
+    add_trust_pickle(p)
     p.add_argument("--quiet", action="store_true", help="no table, no progress")
     return p
 
@@ -195,6 +202,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         max_episode_steps=args.max_episode_steps,
         own_baseline=args.own_baseline,
         progress=not args.quiet,
+        trust_pickle=args.trust_pickle,
     )
     if not args.quiet:
         print_report(report)

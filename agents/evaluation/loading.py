@@ -26,6 +26,7 @@ from agents.training.checkpoints import (
     run_dir_of,
     vecnormalize_path,
 )
+from agents.training.safe_checkpoint import has_safe, load_safe, require_trusted
 from lipgym.control import preset_name
 from lipgym.envs import make_config
 from lipgym.errors import CheckpointError
@@ -70,14 +71,39 @@ def training_env_config(path: str | Path) -> dict[str, Any]:
     return _run_config(path)[2]
 
 
-def load_agent_spec(path: str | Path, probe_env: gym.Env) -> AgentSpec:
-    """Resolve, load and check a checkpoint (a run directory or a model zip) against
-    ``probe_env`` (the evaluation env); raises :class:`CheckpointError` naming the file."""
+def _load_policy(model_path: Path, algo: str | None, venv_env, trusted: bool):
+    """``(policy with predict, normalize_obs or None, env steps)``: the safe files where they
+    exist (no pickle is read), else the SB3 zip and VecNormalize pickle, which ``trusted`` must
+    allow (:func:`agents.training.safe_checkpoint.require_trusted` decided it)."""
+    if has_safe(model_path):
+        safe = load_safe(model_path)
+        return safe, (safe.normalize_obs if safe.normalize else None), safe.num_timesteps
+    if not trusted:
+        raise CheckpointError(f"{model_path}: loading its pickles was not allowed")
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    model = load_model(model_path, algo, device="cpu")
+    vn = load_vecnormalize(model_path, DummyVecEnv([lambda: venv_env]))
+    return model, (vn.normalize_obs if vn is not None else None), int(model.num_timesteps)
+
+
+def load_agent_spec(path: str | Path, probe_env: gym.Env, trust_pickle: bool = False) -> AgentSpec:
+    """Resolve, load and check a checkpoint (a run directory or a model zip) against
+    ``probe_env`` (the evaluation env); raises :class:`CheckpointError` naming the file.
+
+    Its safe files are loaded where they exist; a pickle-based checkpoint only if this machine
+    wrote its run or ``trust_pickle`` (checked before any pickle is read)."""
     model_path, cfg, trained = _run_config(path)
     algo = cfg.get("algo")
-    model = load_model(model_path, algo, device="cpu")
+    safe = has_safe(model_path)
+    if not safe:
+        require_trusted(model_path, cfg, trust_pickle)
+        npath = vecnormalize_path(model_path)
+        if (cfg.get("hyperparams") or {}).get("normalize") and not npath.exists():
+            raise CheckpointError(
+                f"checkpoint {model_path} was trained with VecNormalize but {npath} is missing"
+            )
+    model, _, steps = _load_policy(model_path, algo, probe_env, trusted=True)
     for what in ("action_space", "observation_space"):  # the action size sets both
         got = getattr(model, what).shape
         want = getattr(probe_env, what).shape
@@ -90,23 +116,19 @@ def load_agent_spec(path: str | Path, probe_env: gym.Env) -> AgentSpec:
                 f"evaluating action={ev.action!r}, prior={ev.prior!r}); pass the training "
                 f"options with --env-kwargs (e.g. action={trained.get('action')})"
             )
-    npath = vecnormalize_path(model_path)
-    if (cfg.get("hyperparams") or {}).get("normalize") and not npath.exists():
-        raise CheckpointError(
-            f"checkpoint {model_path} was trained with VecNormalize but {npath} is missing"
-        )
-    load_vecnormalize(model_path, DummyVecEnv([lambda: probe_env]))  # checks it loads and fits
     run_dir = run_dir_of(model_path)
     stem = model_path.stem
+    npath = vecnormalize_path(model_path)
     return AgentSpec(
         name=run_dir.name if stem == "final_model" else f"{run_dir.name}/{stem}",
         path=str(model_path),
         algo=algo,
-        vecnormalize=str(npath) if npath.exists() else None,
+        vecnormalize=str(npath) if npath.exists() and not safe else None,
         env=cfg.get("env"),
         env_config=trained,
-        num_timesteps=int(model.num_timesteps),
+        num_timesteps=steps,
         preset=preset_name(trained["controller"]) if "controller" in trained else None,
+        pickle_allowed=not safe,
     )
 
 
@@ -120,16 +142,20 @@ def checkpoint_interface(path: str | Path) -> dict[str, Any]:
 
 
 def load_checkpoints(
-    paths: list[str | Path], robot, env_kwargs: dict[str, Any] | None = None
+    paths: list[str | Path],
+    robot,
+    env_kwargs: dict[str, Any] | None = None,
+    trust_pickle: bool = False,
 ) -> tuple[list[AgentSpec], list[dict[str, Any]]]:
     """``(specs, interfaces)`` of checkpoints: each checked against the env it will act in, its
-    own control interface and prior with ``env_kwargs`` (every agent's options) on top."""
+    own control interface and prior with ``env_kwargs`` (every agent's options) on top;
+    ``trust_pickle``: pickle-based checkpoints of runs this machine did not write load too."""
     specs, interfaces = [], []
     for path in paths:
         interfaces.append(with_shared(checkpoint_interface(path), env_kwargs))
         probe = make_env(EVAL_ENV, interfaces[-1], robot)
         try:
-            specs.append(load_agent_spec(path, probe))
+            specs.append(load_agent_spec(path, probe, trust_pickle))
         finally:
             probe.close()
     return specs, interfaces
@@ -157,10 +183,7 @@ def agent_policy(spec: AgentSpec, env: gym.Env):
     if spec.path is None:
         return PlanOnlyAgent(env.action_space).predict, None
     if spec.path not in _LOADED:
-        from stable_baselines3.common.vec_env import DummyVecEnv
-
-        model = load_model(spec.path, spec.algo, device="cpu")
-        vn = load_vecnormalize(Path(spec.path), DummyVecEnv([lambda: env]))
-        _LOADED[spec.path] = (model, vn)
-    model, vn = _LOADED[spec.path]
-    return model.predict, (vn.normalize_obs if vn is not None else None)
+        model, normalize, _ = _load_policy(Path(spec.path), spec.algo, env, spec.pickle_allowed)
+        _LOADED[spec.path] = (model, normalize)
+    model, normalize = _LOADED[spec.path]
+    return model.predict, normalize

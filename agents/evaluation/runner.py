@@ -207,6 +207,7 @@ def evaluate(
     push_episodes: int = PUSH_EPISODES,
     push_speed: float = PUSH_SPEED,
     push_level_step: float = PUSH_LEVEL_STEP,
+    trust_pickle: bool = False,
 ) -> dict[str, Any]:
     """Run the evaluation; the report (the JSON layout).
 
@@ -226,6 +227,8 @@ def evaluate(
         push_episodes: the push benchmark's episodes (draws) per level, >= 1.
         push_speed: the forward command of the push suites (m/s).
         push_level_step: the push benchmark's level spacing (N·s).
+        trust_pickle: load pickle-based checkpoints of runs this machine did not write (a
+            checkpoint's safe files never need it).
     """
     for name, value in (
         ("episodes", episodes),
@@ -258,7 +261,9 @@ def evaluate(
         )
     ]
     _STATE["scenarios"] = scenarios
-    loaded, interfaces = load_checkpoints(checkpoints, robot, _STATE["env_kwargs"])
+    loaded, interfaces = load_checkpoints(
+        checkpoints, robot, _STATE["env_kwargs"], trust_pickle=trust_pickle
+    )
     agents = unique_names(baseline_agents(interfaces, _STATE["env_kwargs"], own_baseline) + loaded)
     _STATE["agents"] = agents
     skipped = {}

@@ -26,6 +26,8 @@ class AgentSpec:
         num_timesteps: env steps trained.
         preset: the controller preset it acts on (:mod:`lipgym.control.presets`; None where
             its controller matches none).
+        pickle_allowed: it has no safe files and its pickles were allowed (its run was
+            written on this machine, or ``--trust-pickle``).
     """
 
     name: str
@@ -36,6 +38,7 @@ class AgentSpec:
     env_config: dict[str, Any] | None = None
     num_timesteps: int | None = None
     preset: str | None = None
+    pickle_allowed: bool = False
 
     def describe(self) -> dict[str, Any]:
         return {k: v for k, v in dataclasses.asdict(self).items() if k != "env_config"}

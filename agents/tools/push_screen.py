@@ -27,7 +27,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from agents.cli import add_env_kwargs, bounded_int, env_kwargs_from_args
+from agents.cli import add_env_kwargs, add_trust_pickle, bounded_int, env_kwargs_from_args
 from agents.evaluation import (
     EVAL_ENV,
     AgentSpec,
@@ -82,6 +82,7 @@ def screen(
     workers: int = 1,
     env_kwargs: dict[str, Any] | None = None,
     plan_only: bool = True,
+    trust_pickle: bool = False,
 ) -> list[dict[str, Any]]:
     """Survival of each agent at each impulse (N·s), per push direction.
 
@@ -101,7 +102,7 @@ def screen(
 
     robot = load_model(G1)
     _scenario(env_kwargs, scenario, push_step, robot)  # bad settings fail here, not in a worker
-    loaded, interfaces = load_checkpoints(checkpoints or [], robot, env_kwargs)
+    loaded, interfaces = load_checkpoints(checkpoints or [], robot, env_kwargs, trust_pickle)
     agents = unique_names((baseline_agents(interfaces, env_kwargs) if plan_only else []) + loaded)
     if not agents:
         raise ValueError("nothing to screen: give checkpoints or leave plan-only on")
@@ -161,6 +162,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
     p.add_argument("--push-step", type=int, default=PUSH_STEP, help="the pushed step (1 = first)")
     p.add_argument("--workers", type=bounded_int(1, 256, "worker processes"), default=1)
     p.add_argument("--no-plan-only", action="store_true", help="no baselines")
+    add_trust_pickle(p)
     add_env_kwargs(p)
     args = p.parse_args(argv)
     try:
@@ -178,6 +180,7 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
             workers=args.workers,
             env_kwargs=env_kwargs_from_args(p, args.env_kwargs, gym.spec(EVAL_ENV).kwargs),
             plan_only=not args.no_plan_only,
+            trust_pickle=args.trust_pickle,
         )
     except ValueError as e:
         p.error(str(e))

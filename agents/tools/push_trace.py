@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from agents.cli import add_trust_pickle
 from agents.evaluation import (
     EVAL_ENV,
     AgentSpec,
@@ -207,12 +208,13 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="push_trace.png")
     p.add_argument("--json", default=None, help="write the traces here")
+    add_trust_pickle(p)
     args = p.parse_args(argv)
     from lipgym.robots import G1, load_model
 
     robot = load_model(G1)
     clear_cache()
-    loaded, interfaces = load_checkpoints(args.checkpoints, robot)
+    loaded, interfaces = load_checkpoints(args.checkpoints, robot, trust_pickle=args.trust_pickle)
     agents = unique_names(baseline_agents(interfaces) + loaded)
     traces = {
         a.name: trace_push(a, args.direction, args.impulse, args.episode, args.seed, robot)

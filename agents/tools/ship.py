@@ -2,13 +2,13 @@
 
     python -m agents.tools.ship RUN_DIR OUT_DIR [--step final|best|N] [--max-mb 5]
 
-``OUT_DIR`` gets what evaluation and the learning curves read, and nothing else:
-``final_model.zip`` (the chosen model: the run's final model, its best one, or
-``checkpoints/step_<N>.zip``) with its ``final_model_vecnormalize.pkl``, ``config.json`` (the
-run's, plus ``shipped_from``: the source file and its env steps), ``eval/`` (the fixed-seed
-evaluation logs, and the training return from TensorBoard as ``eval/train_return.json``: no
-event files are shipped). The copy is refused (``ValueError``, nothing written) if the model and
-its VecNormalize exceed ``--max-mb``.
+``OUT_DIR`` gets what evaluation and the learning curves read, and nothing else: the chosen
+model (the run's final model, its best one, or ``checkpoints/step_<N>.zip``) in the safe format
+only, ``final_model.safetensors`` and ``final_model.json`` (no pickle is shipped:
+:mod:`agents.training.safe_checkpoint`), ``config.json`` (the run's, plus ``shipped_from``: the
+source file and its env steps), ``eval/`` (the fixed-seed evaluation logs, and the training
+return from TensorBoard as ``eval/train_return.json``: no event files are shipped). The copy is
+refused (``ValueError``, nothing written) if the safe files exceed ``--max-mb``.
 """
 
 from __future__ import annotations
@@ -20,7 +20,10 @@ import shutil
 import tempfile
 from pathlib import Path
 
+from agents.cli import add_trust_pickle
+from agents.tools.convert import convert
 from agents.training.checkpoints import atomic_write_json, vecnormalize_path
+from agents.training.safe_checkpoint import has_safe, load_safe, require_trusted, safe_paths
 from lipgym.errors import CheckpointError
 
 __all__ = ["ship", "write_train_return"]
@@ -54,28 +57,37 @@ def write_train_return(run_dir: str | Path, out_dir: str | Path) -> Path | None:
 
 
 def ship(
-    run_dir: str | Path, out_dir: str | Path, step: str = "final", max_mb: float = 5.0
+    run_dir: str | Path,
+    out_dir: str | Path,
+    step: str = "final",
+    max_mb: float = 5.0,
+    trust_pickle: bool = False,
 ) -> Path:
     """Copy ``run_dir``'s checkpoint ``step`` into ``out_dir`` (replaced as a whole, atomically
-    renamed into place); returns ``out_dir``."""
-    from stable_baselines3.common.save_util import load_from_zip_file
-
+    renamed into place); returns ``out_dir``. A model without its safe files gets them written
+    from its zip, which a run this machine did not write allows only with ``trust_pickle``."""
     run_dir, out_dir = Path(run_dir), Path(out_dir)
     cfg = json.loads((run_dir / "config.json").read_text())
     model = _model_path(run_dir, step)
-    norm = vecnormalize_path(model)
-    files = [model] + ([norm] if norm.exists() else [])
-    size_mb = sum(f.stat().st_size for f in files) / 2**20
-    if size_mb > max_mb:
-        raise ValueError(f"{model}: {size_mb:.1f} MB with its VecNormalize, over --max-mb {max_mb}")
-    data, _, _ = load_from_zip_file(model, device="cpu", load_data=True)
-    steps = int(data["num_timesteps"])
     out_dir.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out_dir.name}-", dir=out_dir.parent))
     try:
-        shutil.copy2(model, tmp / "final_model.zip")
-        if norm.exists():
-            shutil.copy2(norm, vecnormalize_path(tmp / "final_model.zip"))
+        if has_safe(model):
+            for src, dst in zip(safe_paths(model), safe_paths(tmp / "final_model"), strict=True):
+                shutil.copy2(src, dst)
+        else:  # an older run: its safe files from the zip (trusted: it is unpickled)
+            require_trusted(model, cfg, trust_pickle)
+            shutil.copy2(model, tmp / "final_model.zip")
+            norm = vecnormalize_path(model)
+            if norm.exists():
+                shutil.copy2(norm, vecnormalize_path(tmp / "final_model.zip"))
+            convert(tmp / "final_model.zip", trust_pickle=True, drop_pickles=True)
+        size_mb = sum(p.stat().st_size for p in safe_paths(tmp / "final_model")) / 2**20
+        if size_mb > max_mb:
+            raise ValueError(
+                f"{model}: {size_mb:.1f} MB in the safe format, over --max-mb {max_mb}"
+            )
+        steps = load_safe(tmp / "final_model").num_timesteps
         if (run_dir / "eval").is_dir():
             shutil.copytree(run_dir / "eval", tmp / "eval")
         write_train_return(run_dir, tmp)
@@ -104,9 +116,10 @@ def main(argv: list[str] | None = None) -> Path:
     p.add_argument("run_dir")
     p.add_argument("out_dir")
     p.add_argument("--step", default="final", help="final (default), best, or a step count")
-    p.add_argument("--max-mb", type=float, default=5.0, help="size limit of model + VecNormalize")
+    p.add_argument("--max-mb", type=float, default=5.0, help="size limit of the safe files")
+    add_trust_pickle(p)
     args = p.parse_args(argv)
-    out = ship(args.run_dir, args.out_dir, args.step, args.max_mb)
+    out = ship(args.run_dir, args.out_dir, args.step, args.max_mb, args.trust_pickle)
     total = sum(f.stat().st_size for f in out.rglob("*") if f.is_file()) / 2**20
     print(f"shipped {args.run_dir} ({args.step}) to {out}: {total:.1f} MB")
     return out

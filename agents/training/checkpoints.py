@@ -22,6 +22,7 @@ from stable_baselines3 import PPO, SAC
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.vec_env import VecNormalize
 
+from agents.training.safe_checkpoint import write_safe
 from lipgym.errors import CheckpointError
 
 __all__ = [
@@ -65,7 +66,8 @@ def atomic_write_json(path: str | Path, obj: Any) -> None:
 
 
 def save_checkpoint(model: BaseAlgorithm, path: str | Path) -> tuple[Path, Path | None]:
-    """Save ``model`` to ``path`` (.zip) and its VecNormalize beside it, both atomically."""
+    """Save ``model`` to ``path`` (.zip), its VecNormalize beside it and the pickle-free safe
+    files (:mod:`agents.training.safe_checkpoint`), each atomically."""
     path = Path(path)
     if path.suffix != ".zip":
         path = path.with_suffix(".zip")
@@ -81,6 +83,7 @@ def save_checkpoint(model: BaseAlgorithm, path: str | Path) -> tuple[Path, Path 
     if venv is not None:
         norm_path = path.with_name(path.stem + "_vecnormalize.pkl")
         _atomic(norm_path, venv.save)
+    write_safe(model, path)  # the pickle-free copy evaluation loads (safe_checkpoint)
     return path, norm_path
 
 
@@ -99,7 +102,9 @@ def _steps_of(zip_path: Path) -> int:
 def find_checkpoint(path: str | Path, latest: bool = False) -> Path:
     """The model zip of a run directory, or a zip path as given.
 
-    Default (evaluation): the final model, else the best one, else the latest checkpoint.
+    Default (evaluation): the final model, else the best one, else the latest checkpoint; a
+    directory that holds only the safe files of its model (a shipped checkpoint) gives
+    ``final_model.safetensors``.
     ``latest=True`` (resuming): the one saved at the most env steps among the final model and
     ``checkpoints/step_<n>.zip`` (a run killed hard leaves a newer step than its final model).
     A crashed run's ``final_model.zip`` (one left by an earlier, finished part of a resumed run)
@@ -121,6 +126,10 @@ def find_checkpoint(path: str | Path, latest: bool = False) -> Path:
     for cand in (*finals, p / "best" / "best_model.zip"):
         if cand.exists():
             return cand
+    if not crashed:  # a shipped checkpoint: the safe files only
+        for stem in (p / "final_model", p / "best" / "best_model"):
+            if stem.with_suffix(".safetensors").exists():
+                return stem.with_suffix(".safetensors")
     if ckpts:
         return ckpts[-1]
     if crashed:

@@ -30,6 +30,7 @@ import gymnasium as gym
 
 from agents.cli import (
     add_env_kwargs,
+    add_trust_pickle,
     bounded_int,
     env_kwargs_from_args,
     parse_env_kwargs,
@@ -48,6 +49,7 @@ from agents.training.checkpoints import (
     load_model,
     read_run_config,
     read_vecnormalize,
+    run_dir_of,
     save_checkpoint,
     vecnormalize_path,
 )
@@ -59,6 +61,7 @@ from agents.training.run_config import (
     mark_crashed,
     now,
 )
+from agents.training.safe_checkpoint import has_safe, load_safe, require_trusted, sign_run
 from agents.training.vec_env import DEFAULT_SPIN_S, make_vec_env
 from agents.versions import versions
 from lipgym.control import preset_name
@@ -96,8 +99,18 @@ def _warm_start(model, venv, args, src_path: Path) -> dict[str, Any]:
 
     if args.algo != "ppo":
         raise ValueError(f"--init-from supports --algo ppo, got {args.algo!r}")
-    src = load_model(src_path, "ppo", device=args.device)
     src_norm = None
+    if has_safe(src_path):  # the pickle-free copy: weights and statistics
+        src = load_safe(src_path)
+        if src.algo != "ppo":
+            raise CheckpointError(f"--init-from {src_path}: a {src.algo} policy, not ppo")
+        if isinstance(venv, VecNormalize):
+            if src.obs_rms is None:
+                raise CheckpointError(f"--init-from {src_path}: trained without VecNormalize")
+            src_norm = src
+        return warm_start(model, src, venv if src_norm is not None else None, src_norm)
+    require_trusted(src_path, _run_config_of(src_path), args.trust_pickle)
+    src = load_model(src_path, "ppo", device=args.device)
     if isinstance(venv, VecNormalize):
         npath = vecnormalize_path(src_path)
         if not npath.exists():
@@ -105,6 +118,14 @@ def _warm_start(model, venv, args, src_path: Path) -> dict[str, Any]:
         # unpickled without a venv: the source's observation space differs from this one's
         src_norm = read_vecnormalize(npath)
     return warm_start(model, src, venv if src_norm is not None else None, src_norm)
+
+
+def _run_config_of(model_path: Path) -> dict[str, Any] | None:
+    """The config.json of a model's run directory (None where there is none)."""
+    try:
+        return read_run_config(run_dir_of(Path(model_path)))
+    except CheckpointError:
+        return None
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -162,6 +183,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--no-pin", action="store_true", help="do not pin workers to CPUs")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument("--device", default="cpu")
+    add_trust_pickle(p)
     p.add_argument(
         "--torch-threads",
         type=bounded_int(1, 256, "threads"),
@@ -199,6 +221,12 @@ def main(argv: list[str] | None = None) -> Path:
             raise CheckpointError(f"--resume {run_dir}: no config.json there")
         saved = read_run_config(run_dir)
         resume_from = find_checkpoint(run_dir, latest=True)
+        if resume_from.suffix != ".zip":
+            raise CheckpointError(
+                f"--resume {run_dir}: {resume_from.name} holds the policy only (a shipped "
+                "checkpoint); resuming needs the SB3 zip with its optimizer state"
+            )
+        require_trusted(resume_from, saved, args.trust_pickle)
         env_id, algo = saved["env"], saved["algo"]
         env_kwargs = parse_env_kwargs([json.dumps(saved["env_kwargs"])])
         seed, n_envs = saved["seed"], saved["n_envs"]
@@ -245,6 +273,8 @@ def main(argv: list[str] | None = None) -> Path:
     if resume_from is not None:
         config.setdefault("resumed", []).append({"from": str(resume_from), "at": now()})
         config["total_timesteps"] = total
+    else:
+        sign_run(config)  # its pickles may be loaded here again (safe_checkpoint.written_here)
     atomic_write_json(run_dir / "config.json", config)
 
     # a resumed part of a run gets fresh episodes: its env seeds start past the steps already taken
