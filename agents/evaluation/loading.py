@@ -17,6 +17,7 @@ from agents.evaluation.episode import make_env
 from agents.evaluation.priors import interface_of, with_shared
 from agents.evaluation.scenarios import EVAL_ENV
 from agents.evaluation.specs import AgentSpec
+from agents.evaluation.zoo import zoo_run
 from agents.plan_only import PlanOnlyAgent
 from agents.training.checkpoints import (
     find_checkpoint,
@@ -53,11 +54,37 @@ def shipped_checkpoints(root: str | Path) -> list[Path]:
     return sorted(p for p in root.iterdir() if p.is_dir() and (p / "config.json").exists())
 
 
+def _train_layout(path: Path) -> bool:
+    """Whether ``path`` is a train.py run directory or a model file of one."""
+    if path.is_dir():
+        return (path / "config.json").exists()
+    return any((p / "config.json").exists() for p in (path.parent, path.parent.parent))
+
+
 def _run_config(path: str | Path) -> tuple[Path, dict[str, Any], dict[str, Any]]:
-    """``(model zip, config.json, training env config)`` of a checkpoint (a run directory or a
-    model zip); a run older than ``env_config`` gets it rebuilt from its env id and kwargs."""
-    model_path = find_checkpoint(path)
-    cfg = read_run_config(run_dir_of(model_path))
+    """``(model file, config, training env config)`` of a checkpoint: a ``train.py`` run
+    directory or a model in one (its ``config.json``), or an rl-zoo3 run or its model zip
+    (:func:`agents.evaluation.zoo.zoo_run`: the same config from its ``args.yml`` and
+    ``config.yml``); a run older than ``env_config`` gets it rebuilt from its env id and kwargs.
+
+    Raises:
+        CheckpointError: ``path`` is neither layout (the message says what was looked for).
+    """
+    path = Path(path)
+    if not path.exists():
+        raise CheckpointError(f"checkpoint {path} does not exist")
+    if _train_layout(path):
+        model_path = find_checkpoint(path)
+        cfg = read_run_config(run_dir_of(model_path))
+    else:
+        zoo = zoo_run(path)
+        if zoo is None:
+            raise CheckpointError(
+                f"{path} is neither a train.py run (config.json in it, or beside or above its "
+                "model zip) nor an rl-zoo3 run (a folder with <env-name>.zip or best_model.zip "
+                "and <env-name>/args.yml)"
+            )
+        model_path, cfg = zoo.model, zoo.config
     trained = cfg.get("env_config") or {}
     if not trained:
         base = gym.spec(cfg["env"]).kwargs or {}
@@ -116,11 +143,14 @@ def load_agent_spec(path: str | Path, probe_env: gym.Env, trust_pickle: bool = F
                 f"evaluating action={ev.action!r}, prior={ev.prior!r}); pass the training "
                 f"options with --env-kwargs (e.g. action={trained.get('action')})"
             )
-    run_dir = run_dir_of(model_path)
+    run_dir = run_dir_of(model_path) if _train_layout(model_path) else model_path.parent
     stem = model_path.stem
     npath = vecnormalize_path(model_path)
     return AgentSpec(
-        name=run_dir.name if stem == "final_model" else f"{run_dir.name}/{stem}",
+        # the final model by its run's name (rl-zoo3's is <env-name>.zip in <env-name>_<n>/)
+        name=run_dir.name
+        if stem in ("final_model", run_dir.name.rpartition("_")[0])
+        else f"{run_dir.name}/{stem}",
         path=str(model_path),
         algo=algo,
         vecnormalize=str(npath) if npath.exists() and not safe else None,

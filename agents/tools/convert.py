@@ -3,10 +3,11 @@
     python -m agents.tools.convert RUN_DIR_OR_MODEL_ZIP [...] [--trust-pickle] [--drop-pickles]
 
 Each SB3 model zip of a run (``final_model.zip``, ``best/best_model.zip``,
-``checkpoints/step_<n>.zip``, or the zip given) gets its ``<stem>.safetensors`` and
-``<stem>.json`` beside it (:mod:`agents.training.safe_checkpoint`); evaluation then loads those
-and never the pickles. Reading the zips and VecNormalize pickles to convert them unpickles them,
-so a run that this machine did not write needs ``--trust-pickle`` (exit 2 without it).
+``checkpoints/step_<n>.zip``, an rl-zoo3 run's final model, or the zip given) gets its
+``<stem>.safetensors`` and ``<stem>.json`` beside it (:mod:`agents.training.safe_checkpoint`);
+evaluation then loads those and never the pickles. Reading the zips and VecNormalize pickles to
+convert them unpickles them, so a run that this machine did not write needs ``--trust-pickle``
+(exit 2 without it).
 ``--drop-pickles`` removes the zips and pickles once their safe files are written and checked
 (a shipped checkpoint; ``--resume`` needs the zips).
 """
@@ -17,6 +18,7 @@ import argparse
 from pathlib import Path
 
 from agents.cli import add_trust_pickle, run_command
+from agents.evaluation.zoo import zoo_run
 from agents.training.checkpoints import (
     load_model,
     read_run_config,
@@ -50,8 +52,12 @@ def convert(path: str | Path, trust_pickle: bool = False, drop_pickles: bool = F
         CheckpointError: the run was not written on this machine and ``trust_pickle`` is off
             (before any pickle is read), or a file cannot be read.
     """
-    zips = _zips(Path(path))
-    config = read_run_config(run_dir_of(zips[0]))
+    zoo = None if (Path(path) / "config.json").exists() else zoo_run(path)
+    if zoo is not None:  # an rl-zoo3 run: its final (or best) model
+        zips, config = [zoo.model], zoo.config
+    else:
+        zips = _zips(Path(path))
+        config = read_run_config(run_dir_of(zips[0]))
     for z in zips:
         require_trusted(z, config, trust_pickle)
     written = []

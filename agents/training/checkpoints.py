@@ -227,12 +227,21 @@ def load_model(path: str | Path, algo: str | None = None, **kwargs: Any) -> Base
 
 
 def vecnormalize_path(model_path: Path) -> Path:
-    """Where the VecNormalize of a model zip lives."""
+    """Where the VecNormalize of a model zip lives: ``<stem>_vecnormalize.pkl`` beside it, else
+    ``vecnormalize.pkl`` in its folder, else rl-zoo3's ``<env-name>/vecnormalize.pkl`` (the
+    folder beside it that holds the run's ``args.yml``)."""
+    model_path = Path(model_path)
     beside = model_path.with_name(model_path.stem + "_vecnormalize.pkl")
     if beside.exists():
         return beside
     legacy = model_path.parent / "vecnormalize.pkl"
-    return legacy if legacy.exists() else beside
+    if legacy.exists():
+        return legacy
+    if model_path.parent.is_dir():
+        for sub in sorted(model_path.parent.iterdir()):
+            if (sub / "args.yml").is_file() and (sub / "vecnormalize.pkl").is_file():
+                return sub / "vecnormalize.pkl"
+    return beside
 
 
 def read_vecnormalize(path: str | Path) -> VecNormalize:

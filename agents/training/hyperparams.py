@@ -1,4 +1,9 @@
-"""Read algorithm settings from the rl-zoo3-format YAML files in ``agents/``."""
+"""Read algorithm settings from the rl-zoo3-format YAML files in ``agents/``.
+
+rl-zoo3 trains from the same files (``python -m rl_zoo3.train --conf-file agents/ppo.yml``).
+Its own reader is not reused: it is an optional extra here, and it evaluates ``policy_kwargs``
+with a bare ``eval`` where :func:`load_hyperparams` allows ``dict(...)`` and ``nn.*`` only.
+"""
 
 from __future__ import annotations
 
