@@ -112,3 +112,23 @@ def test_rms_ci_brackets_the_pooled_rms():
     lo, hi = bootstrap_rms_ci(sq, n)
     assert lo < math.sqrt(sq.sum() / n.sum()) < hi
     assert bootstrap_rms_ci([0.0], [0]) is None
+
+
+def test_a_j50_beyond_a_capped_sweep_is_a_bound():
+    """A sweep stopped by its cap while most still survive: no J50 above the last level."""
+    from agents.evaluation.push_metrics import push_benchmark_metrics
+    from agents.evaluation.scenarios import Scenario
+
+    levels = (2.0, 4.0, 6.0)
+    sc = Scenario("push", levels=levels, draws=tuple((3.5, a, 330) for a in _angles(8)))
+    eps = [
+        {"level": li, "index": i, "survived": li < 2 or i % 4 != 0, "mass_g_N": 327.0,
+         "last_second_speed_mps": 0.25, "command_speed_mps": 0.25}
+        for li in range(3)
+        for i in range(8)
+    ]  # fmt: skip
+    out = push_benchmark_metrics(eps, sc)
+    assert out["push_impulse_50_Ns"] is None
+    assert out["push_impulse_50_bounds_Ns"] == [6.0, None]
+    assert out["still_walking_rate"] == 1.0
+    assert [c["survived"] for c in out["survival_curve"]] == [8, 8, 6]

@@ -7,7 +7,9 @@ and per direction sector, its Δv, and whether the survivors still walk.
   last second is at least :data:`WALKING_FRACTION` of the command (a survivor that stopped
   walking is visible).
 - ``push_impulse_50_Ns`` and ``push_impulse_50_ci_Ns``: the logistic fit's impulse at 50 %
-  survival and its 95 % CI (bootstrap over episodes, :func:`agents.evaluation.stats.push_j50`);
+  survival (never above the last level run: a sweep stopped by its cap gives the bound
+  ``push_impulse_50_bounds_Ns`` ``[J_max, None]`` instead) and its 95 % CI (bootstrap over
+  episodes, :func:`agents.evaluation.stats.push_j50`);
   ``push_dv_50_mps`` the same as a velocity change (impulse / simulated mass).
 - ``push_impulse_50_by_sector_Ns``: per 90° sector (forward, left, backward, right:
   :data:`agents.evaluation.stats.SECTORS`) ``{j50, ci, episodes}``; ``push_worst_sector``,
@@ -76,6 +78,8 @@ def push_benchmark_metrics(episodes: list[dict[str, Any]], scenario: Scenario) -
     angles = [d[1] for d in scenario.draws]
     fit = push_j50(levels, outcome, angles)
     j50 = fit["j50"]
+    if j50 is not None and j50 > levels[-1]:  # beyond the sweep (capped): a bound, no value
+        j50 = None
     grid = np.linspace(0.0, levels[-1] + levels[0], 61)
     band = survival_band(levels, outcome, grid)
     return {
@@ -99,12 +103,13 @@ def push_benchmark_metrics(episodes: list[dict[str, Any]], scenario: Scenario) -
 
 
 def _bounds(j50: float | None, outcome: np.ndarray, levels: list[float]) -> list | None:
-    """``[J50, J50]``, or where the fit has no finite crossing which side of the sweep it is
-    on: ``[J_max, None]`` (no fall) or ``[0, J_min]`` (no survivor)."""
+    """``[J50, J50]``, or where the fit gives no J50 inside the sweep which side it is on:
+    ``[J_max, None]`` (survivors at the last level: a sweep stopped by its cap) or
+    ``[0, J_min]`` (no survivor at all)."""
     if not levels:
         return None
     if j50 is not None and math.isfinite(j50):
         return [j50, j50]
-    if outcome.min() >= 1.0:
-        return [levels[-1], None]
-    return [0.0, levels[0]]
+    if outcome.max() <= 0.0:
+        return [0.0, levels[0]]
+    return [levels[-1], None]
