@@ -67,13 +67,15 @@ results: $(STAMP)
 	cp docs/results/shipped_dcm4.json checkpoints/residual-ppo-dcm4/eval.json
 
 # the push benchmark (random phase and direction, paired draws, 24 episodes per level) on the
-# shipped policy with both baselines, and on the from-scratch ablation
+# shipped policy with both baselines, on the from-scratch ablation, and standing (0 m/s)
 push-benchmark: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/residual-ppo-dcm4 --suite push --workers $(NPROC) \
 		--json docs/results/push_benchmark.json --plot docs/figures/results/push-benchmark
 	MUJOCO_GL=egl $(PY) evaluate.py checkpoints/ablations/scratch --suite push --workers $(NPROC) \
 		--json docs/results/push_benchmark_scratch.json \
 		--plot docs/figures/results/push-benchmark-scratch
+	MUJOCO_GL=egl $(PY) evaluate.py --suite push --push-speed 0 --workers $(NPROC) \
+		--json docs/results/push_benchmark_standing.json
 
 # the learning curves of the kept checkpoints (each beside plan-only on its evaluation episodes)
 curves: $(STAMP)
