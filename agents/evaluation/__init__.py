@@ -74,9 +74,4 @@ def __getattr__(name: str) -> Any:
         value = getattr(importlib.import_module(f"agents.evaluation.{_EXPORTS[name]}"), name)
         globals()[name] = value
         return value
-    if name in _SUBMODULES:
-        return importlib.import_module(f"agents.evaluation.{name}")
     raise AttributeError(f"module 'agents.evaluation' has no attribute {name!r}")
-
-
-_SUBMODULES = {*_EXPORTS.values(), "cli", "compare", "report", "runner"}

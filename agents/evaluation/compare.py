@@ -28,7 +28,12 @@ import numpy as np
 
 from agents.evaluation.metrics import j50_bounds
 from agents.evaluation.report import format_result, format_value
-from agents.evaluation.stats import bootstrap_weights, paired_j50, wilson_interval
+from agents.evaluation.stats import (
+    BOOTSTRAP_REPLICATES,
+    bootstrap_weights,
+    paired_j50,
+    wilson_interval,
+)
 from agents.plan_only import PlanOnlyAgent
 
 __all__ = ["markdown_comparison", "markdown_results", "push_comparisons", "vs_plan_only"]
@@ -58,7 +63,7 @@ def _paired_noise(plan: dict[str, Any], agent: dict[str, Any], metric: str) -> s
     pa, pp = agent.get("per_episode"), plan.get("per_episode")
     if pa is None or pp is None or pa["index"] != pp["index"]:
         return None
-    w = bootstrap_weights(len(pa["index"]), 1000, seed=0)
+    w = bootstrap_weights(len(pa["index"]), BOOTSTRAP_REPLICATES, seed=0)
     if metric == "survival_rate":
         d = w @ (np.array(pa["survived"], float) - np.array(pp["survived"], float)) / w.sum(1)
     else:

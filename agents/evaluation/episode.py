@@ -98,8 +98,7 @@ def run_episode(
         stride = 2 * (cfg.controller.gait.single_support + cfg.controller.gait.double_support)
         window = max(1, round(stride / dt))
         dist = path_length(np.array(coms), window) if coms else 0.0
-        pushes = getattr(u, "pushes", None)
-        first = pushes.history[0] if pushes is not None and pushes.history else None
+        first = u.pushes.history[0] if u.pushes.history else None
         last = max(1, round(1.0 / dt))  # steps in the last second
         if len(coms) > last:  # planar CoM displacement over the last second (m/s)
             last_speed = float(np.hypot(*(coms[-1] - coms[-1 - last]))) / (last * dt)

@@ -21,6 +21,7 @@ from agents.evaluation.zoo import zoo_run
 from agents.plan_only import PlanOnlyAgent
 from agents.training.checkpoints import (
     find_checkpoint,
+    is_train_run,
     load_model,
     load_vecnormalize,
     read_run_config,
@@ -54,13 +55,6 @@ def shipped_checkpoints(root: str | Path) -> list[Path]:
     return sorted(p for p in root.iterdir() if p.is_dir() and (p / "config.json").exists())
 
 
-def _train_layout(path: Path) -> bool:
-    """Whether ``path`` is a train.py run directory or a model file of one."""
-    if path.is_dir():
-        return (path / "config.json").exists()
-    return any((p / "config.json").exists() for p in (path.parent, path.parent.parent))
-
-
 def _run_config(path: str | Path) -> tuple[Path, dict[str, Any], dict[str, Any]]:
     """``(model file, config, training env config)`` of a checkpoint: a ``train.py`` run
     directory or a model in one (its ``config.json``), or an rl-zoo3 run or its model zip
@@ -73,7 +67,7 @@ def _run_config(path: str | Path) -> tuple[Path, dict[str, Any], dict[str, Any]]
     path = Path(path)
     if not path.exists():
         raise CheckpointError(f"checkpoint {path} does not exist")
-    if _train_layout(path):
+    if is_train_run(path):
         model_path = find_checkpoint(path)
         cfg = read_run_config(run_dir_of(model_path))
     else:
@@ -143,7 +137,7 @@ def load_agent_spec(path: str | Path, probe_env: gym.Env, trust_pickle: bool = F
                 f"evaluating action={ev.action!r}, prior={ev.prior!r}); pass the training "
                 f"options with --env-kwargs (e.g. action={trained.get('action')})"
             )
-    run_dir = run_dir_of(model_path) if _train_layout(model_path) else model_path.parent
+    run_dir = run_dir_of(model_path) if is_train_run(model_path) else model_path.parent
     stem = model_path.stem
     npath = vecnormalize_path(model_path)
     return AgentSpec(

@@ -120,13 +120,11 @@ def _nested(dotted: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def baseline_name(prior: dict[str, Any], shared: dict[str, Any] | None = None) -> str:
-    """``plan-only(<preset>)`` for the controller of the dotted options ``prior`` on top of
-    ``shared`` (the env options every agent gets); where it matches no preset,
-    ``plan-only(<option>=<value>,...)`` with the options of ``prior`` (``controller.``
-    dropped)."""
-    controller = make_config(None, **{**(shared or {}), **prior}).controller
-    name = preset_name(controller)
+def baseline_name(prior: dict[str, Any], preset: str | None) -> str:
+    """``plan-only(<preset>)`` for the controller of the dotted options ``prior`` (its preset
+    ``preset``); where it matches no preset, ``plan-only(<option>=<value>,...)`` with the
+    options of ``prior`` (``controller.`` dropped)."""
+    name = preset
     if name is None:
         name = ",".join(f"{k.removeprefix(_CONTROLLER_PREFIX)}={v}" for k, v in prior.items())
     return f"{PLAN_ONLY.name}({name})"
@@ -159,12 +157,8 @@ def baseline_agents(
         return [PLAN_ONLY]
     out = [PLAN_ONLY]
     for prior in priors or [{STEP_ADJUST: True}]:
-        controller = make_config(None, **{**shared, **prior}).controller
+        preset = preset_name(make_config(None, **{**shared, **prior}).controller)
         out.append(
-            AgentSpec(
-                baseline_name(prior, shared),
-                env_config=_nested(prior),
-                preset=preset_name(controller),
-            )
+            AgentSpec(baseline_name(prior, preset), env_config=_nested(prior), preset=preset)
         )
     return out

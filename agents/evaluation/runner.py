@@ -102,34 +102,28 @@ def _executor(workers: int, progress: _Progress):
 
     import torch
 
-    def drain(results) -> list[dict[str, Any]]:
-        out = []
-        for rec in results:
-            out.append(rec)
-            progress.step()
-        return out
+    def runner(mapper):
+        def run(jobs: list) -> list[dict[str, Any]]:
+            progress.total += len(jobs)
+            out = []
+            for rec in mapper(_run_job, jobs):
+                out.append(rec)
+                progress.step()
+            return out
+
+        return run
 
     if workers <= 1:
         threads = torch.get_num_threads()
         torch.set_num_threads(1)  # as in the workers: the same floating-point results
         clear_cache()
-
-        def run_here(jobs: list) -> list[dict[str, Any]]:
-            progress.total += len(jobs)
-            return drain(map(_run_job, jobs))
-
         try:
-            yield run_here
+            yield runner(map)
         finally:
             torch.set_num_threads(threads)
         return
     with multiprocessing.get_context("fork").Pool(workers, initializer=init_worker) as pool:
-
-        def run(jobs: list) -> list[dict[str, Any]]:
-            progress.total += len(jobs)
-            return drain(pool.imap_unordered(_run_job, jobs, chunksize=1))
-
-        yield run
+        yield runner(lambda f, jobs: pool.imap_unordered(f, jobs, chunksize=1))
 
 
 #: levels the push benchmark runs first (2–8 N·s with the default step), then one or two more

@@ -20,6 +20,7 @@ from pathlib import Path
 from agents.cli import add_trust_pickle, run_command
 from agents.evaluation.zoo import zoo_run
 from agents.training.checkpoints import (
+    is_train_run,
     load_model,
     read_run_config,
     read_vecnormalize,
@@ -52,7 +53,7 @@ def convert(path: str | Path, trust_pickle: bool = False, drop_pickles: bool = F
         CheckpointError: the run was not written on this machine and ``trust_pickle`` is off
             (before any pickle is read), or a file cannot be read.
     """
-    zoo = None if (Path(path) / "config.json").exists() else zoo_run(path)
+    zoo = None if is_train_run(path) else zoo_run(path)
     if zoo is not None:  # an rl-zoo3 run: its final (or best) model
         zips, config = [zoo.model], zoo.config
     else:

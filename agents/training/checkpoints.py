@@ -30,6 +30,7 @@ __all__ = [
     "CheckpointError",
     "atomic_write_json",
     "find_checkpoint",
+    "is_train_run",
     "last_checkpoints",
     "load_model",
     "load_vecnormalize",
@@ -178,6 +179,15 @@ def run_crashed(run_dir: str | Path) -> bool:
 def _crash_text(run_dir: Path) -> str:
     crash = read_run_config(run_dir).get("crash") or {}
     return crash.get("error", "no error recorded")
+
+
+def is_train_run(path: str | Path) -> bool:
+    """Whether ``path`` is a train.py run directory (its ``config.json`` in it) or a model file
+    of one (``config.json`` beside it or in its parent: :func:`run_dir_of`)."""
+    path = Path(path)
+    if path.is_dir():
+        return (path / "config.json").exists()
+    return any((p / "config.json").exists() for p in (path.parent, path.parent.parent))
 
 
 def run_dir_of(model_path: Path) -> Path:
