@@ -56,3 +56,13 @@ def piecewise_polynomials(draw, max_pieces: int = 6, max_degree: int = 5, tail_d
 def five_point_derivative(f, t, h=1e-3):
     """Fourth-order central difference of f at t (away from breaks)."""
     return (-f(t + 2 * h) + 8 * f(t + h) - 8 * f(t - h) + f(t - 2 * h)) / (12 * h)
+
+
+@pytest.fixture(scope="session")
+def ray_head():
+    """A Ray head on 127.0.0.1 (2 CPUs, a free port), started on first use and stopped after
+    the tests (:func:`raytools.ray_head`)."""
+    from raytools import ray_head
+
+    with ray_head() as head:
+        yield head

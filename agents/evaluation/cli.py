@@ -32,13 +32,16 @@ one instant, 30 % into the 4th single support: ``push-sagittal``, ``push-lateral
 ``--episodes`` per level; not in ``all``). Every survival rate carries its Wilson interval, the
 walking errors a bootstrap CI. ``--quick``: 3 episodes, 8 push draws, levels 4 N·s apart.
 Episode ``i`` of every agent, scenario and level has the env seed ``episode_seed(S, i)``, so the
-comparison is paired and ``--workers W`` gives the results of ``--workers 1``. Progress
-(episodes done / total, ETA) goes to stderr.
+comparison is paired and ``--workers W`` gives the results of ``--workers 1``; so does
+``--ray [ADDRESS]`` (each episode a Ray task, on a Ray instance started here or on a cluster,
+:mod:`agents.evaluation.ray_executor`; the report's ``executor`` records where they ran and
+which were retried after a worker died). Progress (episodes done / total, ETA) goes to stderr.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import math
 import os
 from pathlib import Path
@@ -66,7 +69,7 @@ from agents.evaluation.scenarios import (
 from agents.training.checkpoints import atomic_write_json, last_checkpoints
 from lipgym.envs.command import COMMAND_LIMITS
 
-__all__ = ["SHIPPED_CHECKPOINTS", "build_parser", "main"]
+__all__ = ["SHIPPED_CHECKPOINTS", "build_parser", "executor_line", "main"]
 
 #: ``--quick``: the push benchmark's episodes per level and level spacing (N·s)
 QUICK_PUSH_EPISODES = 8
@@ -166,9 +169,33 @@ def build_parser() -> argparse.ArgumentParser:
         help="each run directory given stands for its last N periodic checkpoints "
         "(checkpoints/step_<n>.zip), e.g. the candidates of a selection rule",
     )
+    p.add_argument(
+        "--ray",
+        nargs="?",
+        const="local",
+        default=None,
+        metavar="ADDRESS",
+        help="run every episode as a Ray task (the ray extra): alone, on a Ray instance started "
+        "here with --workers CPUs; with an address (auto, HOST:PORT, ray://HOST:PORT) on that "
+        "cluster, all of its CPUs",
+    )
     add_trust_pickle(p)
     p.add_argument("--quiet", action="store_true", help="no table, no progress")
     return p
+
+
+def executor_line(info: dict[str, Any]) -> str:
+    """One line on where the episodes ran: the pool, or Ray's cluster, tasks and retries."""
+    if info["kind"] != "ray":
+        return f"episodes: {info['kind']}, {info['workers']} worker(s)"
+    line = (
+        f"episodes: {info['tasks']} Ray tasks on {info['address']} ({info['nodes']} node(s), "
+        f"{info['cpus']:g} CPUs), {info['attempts']} attempts"
+    )
+    if info["retries"]:
+        jobs = ", ".join(str(tuple(r["job"])) for r in info["retried"])
+        line += f"; {info['retries']} retried after its worker died (jobs {jobs})"
+    return line
 
 
 def main(argv: list[str] | None = None) -> dict[str, Any]:
@@ -179,6 +206,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     lo, hi = COMMAND_LIMITS["vx"]
     if not (math.isfinite(args.push_speed) and lo <= args.push_speed <= hi):
         p.error(f"--push-speed must be in [{lo:g}, {hi:g}] m/s, got {args.push_speed}")
+    if args.ray is not None and importlib.util.find_spec("ray") is None:
+        p.error('--ray needs Ray: pip install -e ".[ray]"')
     quick = args.quick
     episodes = args.episodes or (3 if quick else 20)
     push_episodes = args.push_episodes or (QUICK_PUSH_EPISODES if quick else PUSH_EPISODES)
@@ -203,9 +232,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         own_baseline=args.own_baseline,
         progress=not args.quiet,
         trust_pickle=args.trust_pickle,
+        ray=args.ray,
     )
     if not args.quiet:
         print_report(report)
+        print(executor_line(report["executor"]))
     if args.json:
         atomic_write_json(args.json, report)
     if args.csv:

@@ -96,13 +96,21 @@ class _Progress:
 
 
 @contextlib.contextmanager
-def _executor(workers: int, progress: _Progress):
-    """A function running a list of jobs (in ``workers`` forked processes) into records."""
+def _executor(workers: int, progress: _Progress, ray: str | None = None):
+    """A function running a list of jobs into records (in job order for Ray, else in the
+    order they finish): in this process, in ``workers`` forked processes, or as Ray tasks
+    (``ray``: an address, or ``"local"``); its ``info`` is the report's ``executor``."""
+    if ray is not None:
+        from agents.evaluation.ray_executor import ray_jobs
+
+        with ray_jobs(_STATE, ray, workers, progress) as run:
+            yield run
+        return
     import multiprocessing
 
     import torch
 
-    def runner(mapper):
+    def runner(mapper, info: dict[str, Any]):
         def run(jobs: list) -> list[dict[str, Any]]:
             progress.total += len(jobs)
             out = []
@@ -111,6 +119,7 @@ def _executor(workers: int, progress: _Progress):
                 progress.step()
             return out
 
+        run.info = info
         return run
 
     if workers <= 1:
@@ -118,12 +127,15 @@ def _executor(workers: int, progress: _Progress):
         torch.set_num_threads(1)  # as in the workers: the same floating-point results
         clear_cache()
         try:
-            yield runner(map)
+            yield runner(map, {"kind": "sequential", "workers": 1})
         finally:
             torch.set_num_threads(threads)
         return
     with multiprocessing.get_context("fork").Pool(workers, initializer=init_worker) as pool:
-        yield runner(lambda f, jobs: pool.imap_unordered(f, jobs, chunksize=1))
+        yield runner(
+            lambda f, jobs: pool.imap_unordered(f, jobs, chunksize=1),
+            {"kind": "pool", "workers": workers},
+        )
 
 
 #: levels the push benchmark runs first (2–8 N·s with the default step), then one or two more
@@ -202,6 +214,7 @@ def evaluate(
     push_speed: float = PUSH_SPEED,
     push_level_step: float = PUSH_LEVEL_STEP,
     trust_pickle: bool = False,
+    ray: str | None = None,
 ) -> dict[str, Any]:
     """Run the evaluation; the report (the JSON layout).
 
@@ -210,7 +223,8 @@ def evaluate(
         suite: a suite name, ``"all"``, or a comma list (:data:`SUITES`).
         episodes: per scenario (per push level), >= 1.
         seed: the base seed of the episodes' env seeds.
-        workers: processes (fork), >= 1.
+        workers: processes (fork), >= 1; with ``ray="local"`` the CPUs of the Ray instance
+            started here.
         env_kwargs: env options for every agent (reported where they differ from a
             checkpoint's training config).
         max_episode_steps: caps every scenario's episode length (quick checks).
@@ -223,6 +237,9 @@ def evaluate(
         push_level_step: the push benchmark's level spacing (N·s).
         trust_pickle: load pickle-based checkpoints of runs this machine did not write (a
             checkpoint's safe files never need it).
+        ray: run every episode as a Ray task (:mod:`agents.evaluation.ray_executor`):
+            ``"local"`` on a Ray instance started here, or a cluster's address (``auto``,
+            ``HOST:PORT``, ``ray://HOST:PORT``); None: this process or the fork pool.
     """
     for name, value in (
         ("episodes", episodes),
@@ -283,7 +300,7 @@ def evaluate(
         )
         for i in range(n_episodes(s))
     ]
-    with _executor(workers, _Progress(progress)) as run:
+    with _executor(workers, _Progress(progress), ray) as run:
         records = run(jobs)
         while jobs:  # extend each push benchmark sweep until survival is 0 twice running
             jobs = [
@@ -295,6 +312,7 @@ def evaluate(
                 for i in range(n_episodes(s))
             ]
             records += run(jobs)
+    executor = run.info
     results = []
     for s in live:
         for a, agent in enumerate(agents):
@@ -311,6 +329,7 @@ def evaluate(
         "push_speed_mps": push_speed,
         "episode_seeds": [episode_seed(seed, i) for i in range(episodes)],
         "workers": workers,
+        "executor": executor,
         "env_kwargs": _STATE["env_kwargs"],
         "max_episode_steps": max_episode_steps,
         "agents": [{**a.describe(), "interface": agent_interface(a)} for a in agents],
