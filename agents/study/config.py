@@ -202,6 +202,14 @@ def load_study(path: str | Path) -> StudySpec:
         max_failures=failures,
         conf_file=raw.get("conf_file"),
     )
+    import gymnasium as gym
+
+    import lipgym  # noqa: F401  (registers the env ids)
+
+    try:
+        gym.spec(spec.env)
+    except gym.error.Error as exc:
+        raise ConfigError(f"study env: {exc}") from None
     _check_hyperparams(spec)
     _check_train(spec)
     _base_entry(spec)

@@ -13,6 +13,7 @@ numbers (:func:`final_metrics`).
 from __future__ import annotations
 
 import ctypes
+import fcntl
 import shutil
 import signal
 import socket
@@ -120,25 +121,38 @@ def run_trial(config: dict[str, Any], spec: StudySpec, out: str) -> None:
         )
     trial = {k: config[k] for k in ["seed", *sorted(spec.grid)]}
     run_dir = root / "runs" / trial_name(trial)
-    argv = _argv(spec, trial, run_dir)
-    reported = 0
-    if argv is not None:
-        log = run_dir / "train.log"
-        cmd = [sys.executable, "-m", "agents.training", *argv]
-        with open(log, "a") as fh:
-            proc = subprocess.Popen(
-                cmd, stdout=fh, stderr=subprocess.STDOUT, preexec_fn=_die_with_parent
-            )
-            try:
-                while proc.poll() is None:
-                    time.sleep(POLL_S)
-                    for row in _evaluations(run_dir)[reported:]:
-                        tune.report(row)
-                        reported += 1
-            finally:
-                if proc.poll() is None:
-                    proc.terminate()
-                    proc.wait()
-        if proc.returncode != 0:
-            raise RuntimeError(f"training of {run_dir} exited {proc.returncode}: see {log}")
+    run_dir.mkdir(parents=True, exist_ok=True)
+    with open(run_dir.parent / f".{run_dir.name}.lock", "w") as lock:
+        # an earlier attempt's training (its worker lost) may still be saving: wait for it
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        argv = _argv(spec, trial, run_dir)
+        if argv is not None:
+            _train(argv, run_dir, lock.fileno())
     tune.report(final_metrics(run_dir))
+
+
+def _train(argv: list[str], run_dir: Path, lock_fd: int) -> None:
+    """Run train.py's main on ``argv`` in a child process (holding the trial's lock until it
+    ends), reporting each new evaluation of ``run_dir`` to Tune."""
+    from ray import tune
+
+    log = run_dir / "train.log"
+    cmd = [sys.executable, "-m", "agents.training", *argv]
+    reported = 0
+    with open(log, "a") as fh:
+        proc = subprocess.Popen(
+            cmd, stdout=fh, stderr=subprocess.STDOUT, pass_fds=(lock_fd,),
+            preexec_fn=_die_with_parent,
+        )  # fmt: skip
+        try:
+            while proc.poll() is None:
+                time.sleep(POLL_S)
+                for row in _evaluations(run_dir)[reported:]:
+                    tune.report(row)
+                    reported += 1
+        finally:
+            if proc.poll() is None:
+                proc.terminate()
+                proc.wait()
+    if proc.returncode != 0:
+        raise RuntimeError(f"training of {run_dir} exited {proc.returncode}: see {log}")
