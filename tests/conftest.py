@@ -61,8 +61,8 @@ def five_point_derivative(f, t, h=1e-3):
 @pytest.fixture(scope="session")
 def ray_head():
     """A Ray head on 127.0.0.1 (2 CPUs, a free port), started on first use and stopped after
-    the tests (:func:`raytools.ray_head`)."""
-    from raytools import ray_head
+    the tests (:func:`ray_cluster.ray_node`)."""
+    from ray_cluster import ray_node
 
-    with ray_head() as head:
+    with ray_node(2) as head:
         yield head

@@ -13,7 +13,7 @@ import time
 
 import pytest
 import yaml
-from raytools import ENV, REPO, _descendants, run
+from raytools import ENV, REPO, descendants, run
 
 from agents.study.config import load_study, trial_argv, trial_name
 from lipgym.errors import ConfigError
@@ -98,7 +98,7 @@ def test_a_two_trial_study_on_the_head_resumes_after_its_driver_is_killed(ray_he
 
     def trainings() -> list[int]:  # the trials' train.py processes still running on the head
         return [
-            pid for pid in _descendants(ray_head.process.pid) if b"agents.training" in _cmdline(pid)
+            pid for pid in descendants(ray_head.process.pid) if b"agents.training" in _cmdline(pid)
         ]
 
     _wait(lambda: not trainings(), 120, "the killed study's trainings to end")

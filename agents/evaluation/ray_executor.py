@@ -76,8 +76,14 @@ def connect(address: str, num_cpus: int) -> tuple[bool, dict[str, Any]]:
     """
     owned = not ray.is_initialized()
     if owned:
-        if address == LOCAL:
-            ray.init(address=LOCAL, num_cpus=num_cpus, include_dashboard=False)
+        if address == LOCAL:  # its workers at the local pool's priority (Ray's default: nice
+            # 15, which yields the CPU to every other process on the machine)
+            ray.init(
+                address=LOCAL,
+                num_cpus=num_cpus,
+                include_dashboard=False,
+                _system_config={"worker_niceness": 0},
+            )
         else:
             ray.init(address=address)
     nodes = [n for n in ray.nodes() if n.get("Alive")]
