@@ -36,3 +36,7 @@ lipgym/G1WalkStepTimingDCM4-v0:
   <<: *residual
 lipgym/G1WalkPushStepTimingDCM4-v0:
   <<: *residual
+lipgym/G1WalkRecovery-v0:
+  <<: *residual
+lipgym/G1WalkPushRecovery-v0:
+  <<: *residual

@@ -1,11 +1,15 @@
 """Run the plan-only (analytical) walking controller in MuJoCo and measure it.
 
     python -m lipgym.walk --speed 0.3 [--lateral 0] [--yaw-rate 0] --duration 60 --seed 0
-        [--push-impulse N_s --push-dir x|y|-x|-y --push-time s] [--no-step-adjust]
+        [--preset recovery] [--push-impulse N_s --push-dir x|y|-x|-y|DEG
+        (--push-time s | --push-phase P)] [--no-step-adjust]
         [--json metrics.json] [--video walk.mp4] [--plot walk.png]
 
 The robot starts standing in the crouch (the seed perturbs the joint angles slightly), walks with
-the command for ``--duration`` seconds, then stops and stands for ``--stand`` seconds.
+the command for ``--duration`` seconds, then stops and stands for ``--stand`` seconds. A push is
+one constant force at the pelvis for 0.1 s; ``--push-phase P`` starts it at the fraction ``P`` of
+the stride from the 4th step's lift-off (the push benchmark's phase), ``--push-dir`` takes a
+direction in degrees from the forward axis (counter-clockwise) or one of the axes.
 """
 
 from __future__ import annotations
@@ -21,17 +25,50 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.control import AnalyticalController, ControllerConfig
+from lipgym.control import AnalyticalController, ControllerConfig, controller_preset
 from lipgym.control.controller import pelvis_tilt
 from lipgym.control.stabilizer import clip_to_support
 from lipgym.gait import Command
 from lipgym.metrics import path_length
 from lipgym.render import TrackingRenderer
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
+from lipgym.walk_plot import plot_walk
 
-__all__ = ["WalkResult", "WalkScenario", "main", "path_length", "simulate_walk"]
+__all__ = [
+    "WalkResult",
+    "WalkScenario",
+    "main",
+    "path_length",
+    "plot_walk",
+    "push_phase_time",
+    "simulate_walk",
+]
 
 PUSH_DIRS = {"x": (1.0, 0.0), "-x": (-1.0, 0.0), "y": (0.0, 1.0), "-y": (0.0, -1.0)}
+
+
+def _push_unit(push_dir: str) -> tuple[float, float]:
+    """The world-frame unit vector of ``push_dir``: an axis name or an angle in degrees."""
+    if push_dir in PUSH_DIRS:
+        return PUSH_DIRS[push_dir]
+    try:
+        deg = float(push_dir)
+    except ValueError:
+        deg = math.nan
+    if not math.isfinite(deg):
+        raise ValueError(
+            f"push_dir must be one of {sorted(PUSH_DIRS)} or an angle in degrees, got {push_dir!r}"
+        )
+    return math.cos(math.radians(deg)), math.sin(math.radians(deg))
+
+
+def push_phase_time(config: ControllerConfig, phase: float, step: int = 4) -> float:
+    """Walking time (s) at the fraction ``phase`` in [0, 1) of the stride (two steps) from step
+    ``step``'s lift-off (1: the first swing), as the push benchmark draws its starts."""
+    if not (math.isfinite(phase) and 0.0 <= phase < 1.0):
+        raise ValueError(f"push_phase must be in [0, 1), got {phase}")
+    gait = config.gait
+    return gait.start_duration + (step - 1 + 2.0 * phase) * gait.step_duration
 
 
 @dataclass(frozen=True)
@@ -46,7 +83,7 @@ class WalkScenario:
         init_noise: size of that perturbation (rad, rad/s).
         settle: standing time before walking starts (s).
         push_impulse: impulse at the pelvis (N·s), 0 for none.
-        push_dir: "x", "-x", "y" or "-y" (world frame).
+        push_dir: "x", "-x", "y", "-y" (world frame) or an angle in degrees from x.
         push_time: walking time at which the push starts (s).
         push_duration: the push is a constant force over this window (s).
         step_adjust: online step adjustment on/off (None: the controller's default).
@@ -69,8 +106,7 @@ class WalkScenario:
     record: bool = False
 
     def __post_init__(self) -> None:
-        if self.push_dir not in PUSH_DIRS:
-            raise ValueError(f"push_dir must be one of {sorted(PUSH_DIRS)}, got {self.push_dir!r}")
+        _push_unit(self.push_dir)
         for name in ("duration", "stand", "settle", "push_duration", "init_noise"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -187,7 +223,7 @@ def simulate_walk(
     start = np.array(data.subtree_com[robot.pelvis_id][:2])  # for a run too short to smooth
     dt_phys = model.opt.timestep
     push_force = np.zeros(6)
-    dx, dy = PUSH_DIRS[scenario.push_dir]
+    dx, dy = _push_unit(scenario.push_dir)
     if scenario.push_impulse > 0 and scenario.push_duration > 0:
         f = scenario.push_impulse / scenario.push_duration
         push_force[:2] = (f * dx, f * dy)
@@ -200,7 +236,8 @@ def simulate_walk(
     com_err, zmp_err, outside, torque_ratio = [], [], [], 0.0
     limits = np.concatenate([leg.torque_limits for leg in robot.legs])
     leg_dofs = robot.leg_dof_adr
-    series: dict[str, list] = {k: [] for k in ("t", "com", "com_ref", "zmp", "zmp_ref", "zmp_des")}
+    keys = ("t", "com", "com_ref", "zmp", "zmp_ref", "zmp_des", "dcm", "dcm_ref", "contact", "next")
+    series: dict[str, list] = {k: [] for k in keys}
     feet_log: list = []
     com_path: list = []
     fell, fall_time, stopped = False, None, False
@@ -244,6 +281,10 @@ def simulate_walk(
             series["zmp"].append(out.contacts.zmp.copy())
             series["zmp_ref"].append(out.ref.zmp.copy())
             series["zmp_des"].append(out.stab.zmp_desired.copy())
+            series["dcm"].append(out.com[:2] + out.com_vel[:2] / config.gait.omega)
+            series["dcm_ref"].append(out.ref.dcm.copy())
+            series["contact"].append(out.contacts.fz > 20.0)
+            series["next"].append(out.ref.next_footsteps[:, :2].copy())
             feet_log.append(out.ref.feet[:, :3].copy())
         if video_frames is not None and renderer is not None and n_tick % frame_every == 0:
             video_frames.append(renderer.render(data))
@@ -282,64 +323,19 @@ def simulate_walk(
     if scenario.record:
         res.series = {k: np.array(v) for k, v in series.items()}
         res.series["feet"] = np.array(feet_log)
+        res.series["push"] = np.array(
+            [scenario.push_time, scenario.push_time + scenario.push_duration, dx, dy]
+            if push_steps
+            else []
+        )
+        res.series["recovery"] = np.array(
+            [[d.t, *d.shifts.ravel(), *d.sooner] for d in ctl.recovery.decisions]
+        ).reshape(-1, 7)
+        pl = ctl.planner.plan
+        res.series["placements"] = np.array(
+            [[p.x, p.y, p.side, tl] for p, tl in zip(pl.placements, pl.t_land, strict=True)]
+        )
     return res
-
-
-def plot_walk(result: WalkResult, path: str) -> None:
-    """ZMP reference vs measured, CoM reference vs measured, and the footprints (PNG)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    s = result.series
-    if not s:
-        raise ValueError("plot_walk needs a result recorded with WalkScenario(record=True)")
-    t = s["t"]
-    fig = plt.figure(figsize=(12, 8), constrained_layout=True)
-    gs = fig.add_gridspec(3, 2)
-    for row, (axis, name) in enumerate(((0, "x"), (1, "y"))):
-        ax = fig.add_subplot(gs[row, 0])
-        ax.plot(t, s["zmp_ref"][:, axis], "k-", lw=1.2, label="ZMP reference")
-        ax.plot(t, s["zmp_des"][:, axis], color="tab:orange", lw=0.8, label="ZMP desired")
-        ax.plot(t, s["zmp"][:, axis], color="tab:red", lw=0.6, alpha=0.8, label="ZMP measured")
-        ax.set_ylabel(f"ZMP {name} (m)")
-        ax.grid(alpha=0.3)
-        if row == 0:
-            ax.legend(loc="upper left", fontsize=8)
-        ax2 = fig.add_subplot(gs[row, 1])
-        ax2.plot(t, s["com_ref"][:, axis], "k-", lw=1.2, label="CoM plan (bounded)")
-        ax2.plot(t, s["com"][:, axis], color="tab:blue", lw=0.9, label="CoM measured")
-        ax2.set_ylabel(f"CoM {name} (m)")
-        ax2.grid(alpha=0.3)
-        if row == 0:
-            ax2.legend(loc="upper left", fontsize=8)
-    for ax in fig.axes:
-        ax.set_xlabel("time (s)")
-    ax = fig.add_subplot(gs[2, :])
-    feet = s["feet"]
-    from matplotlib.patches import Rectangle
-
-    for side, color in ((0, "tab:green"), (1, "tab:purple")):
-        on = feet[:, side, 2] <= 1e-6
-        for x, y in np.unique(np.round(feet[on, side, :2], 3), axis=0):  # sole outlines
-            ax.add_patch(Rectangle((x - 0.085, y - 0.03), 0.17, 0.06, fill=False, ec=color, lw=0.8))
-    ax.plot(s["com_ref"][:, 0], s["com_ref"][:, 1], "k-", lw=1, label="CoM plan")
-    ax.plot(s["com"][:, 0], s["com"][:, 1], color="tab:blue", lw=0.8, label="CoM measured")
-    ax.plot(s["zmp"][:, 0], s["zmp"][:, 1], color="tab:red", lw=0.4, alpha=0.6, label="ZMP")
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (m)")
-    ax.set_ylabel("y (m)")
-    ax.set_title("footprints (soles in stance: left green, right purple)")
-    ax.legend(loc="upper left", fontsize=8)
-    ax.grid(alpha=0.3)
-    fig.suptitle(
-        f"plan-only walk: {result.distance_m:.2f} m, CoM RMS {100 * result.com_rms_m:.2f} cm, "
-        f"ZMP outside {100 * result.zmp_outside_fraction:.1f} %"
-        + (f", fell at {result.fall_time_s:.1f} s" if result.fell else "")
-    )
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 def main(argv: list[str] | None = None) -> dict:
@@ -351,8 +347,17 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--stand", type=float, default=2.0, help="standing time after the stop (s)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--push-impulse", type=float, default=0.0, help="pelvis push (N·s)")
-    p.add_argument("--push-dir", choices=sorted(PUSH_DIRS), default="x")
+    p.add_argument(
+        "--push-dir", default="x", help="x, -x, y, -y or an angle in degrees from forward"
+    )
     p.add_argument("--push-time", type=float, default=3.0, help="push start (s of walking)")
+    p.add_argument(
+        "--push-phase",
+        type=float,
+        help="push start as the fraction in [0, 1) of the stride from the 4th step's lift-off "
+        "(replaces --push-time)",
+    )
+    p.add_argument("--preset", default=None, help="controller preset (default: registered)")
     p.add_argument("--no-step-adjust", action="store_true", help="disable step adjustment")
     p.add_argument("--step-adjust", action="store_true", help="enable step adjustment")
     p.add_argument("--json", help="write the metrics to this JSON file")
@@ -360,6 +365,14 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--plot", help="write a PNG of ZMP/CoM tracking and the footprints")
     args = p.parse_args(argv)
     step_adjust = False if args.no_step_adjust else (True if args.step_adjust else None)
+    try:
+        config = controller_preset(args.preset) if args.preset else ControllerConfig()
+        push_time = args.push_time
+        if args.push_phase is not None:
+            push_time = push_phase_time(config, args.push_phase)
+        _push_unit(args.push_dir)
+    except ValueError as e:  # ConfigError is one too
+        p.error(str(e))
     scenario = WalkScenario(
         speed=args.speed,
         lateral=args.lateral,
@@ -369,7 +382,7 @@ def main(argv: list[str] | None = None) -> dict:
         seed=args.seed,
         push_impulse=args.push_impulse,
         push_dir=args.push_dir,
-        push_time=args.push_time,
+        push_time=push_time,
         step_adjust=step_adjust,
         record=bool(args.plot),
     )
@@ -379,7 +392,7 @@ def main(argv: list[str] | None = None) -> dict:
     if args.video:
         frames = []
         renderer = TrackingRenderer(robot)
-    result = simulate_walk(scenario, robot, video_frames=frames, renderer=renderer)
+    result = simulate_walk(scenario, robot, config, video_frames=frames, renderer=renderer)
     metrics = result.metrics()
     for k, v in metrics.items():
         print(f"{k:>24}: {v:.4g}" if isinstance(v, float) else f"{k:>24}: {v}")

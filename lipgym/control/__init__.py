@@ -9,6 +9,7 @@ from lipgym.control.presets import (
     controller_preset,
     preset_name,
 )
+from lipgym.control.recovery import RecoveryConfig, RecoveryStepper
 from lipgym.control.sensors import UNLOADED_FZ, ContactMeasurement, com_state, measure_contacts
 from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
@@ -23,6 +24,8 @@ __all__ = [
     "ControllerConfig",
     "IKConfig",
     "IKResult",
+    "RecoveryConfig",
+    "RecoveryStepper",
     "Stabilizer",
     "StabilizerConfig",
     "StabilizerOutput",

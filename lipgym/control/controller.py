@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from lipgym.control.feedforward import StaticFeedforward
 from lipgym.control.ik import IKConfig, IKResult, WholeBodyIK
+from lipgym.control.recovery import RecoveryConfig, RecoveryStepper
 from lipgym.control.sensors import ContactMeasurement, com_state, measure_contacts
 from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
@@ -48,6 +49,7 @@ class ControllerConfig:
         stabilizer: stabilizer gains.
         ik: whole-body IK settings.
         step_adjust: online step adjustment settings.
+        recovery: recovery stepping settings (:mod:`lipgym.control.recovery`).
         control_dt: control period (s); a multiple of the physics time step.
         ik_every: solve the whole-body IK every this many ticks; in between, the joint targets
             are extrapolated with the IK velocities (the stabilizer runs every tick).
@@ -59,6 +61,7 @@ class ControllerConfig:
     stabilizer: StabilizerConfig = field(default_factory=StabilizerConfig)
     ik: IKConfig = field(default_factory=IKConfig)
     step_adjust: StepAdjustConfig = field(default_factory=StepAdjustConfig)
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     control_dt: float = 0.01
     ik_every: int = 1
     velocity_feedforward: bool = True
@@ -130,6 +133,7 @@ class AnalyticalController:
         half = np.mean([leg.sole.half_size for leg in robot.legs], axis=0)
         self.stabilizer = Stabilizer(self.config.stabilizer, half, self.config.control_dt)
         self.adjuster = StepAdjuster(self.config.step_adjust, self.config.gait)
+        self.recovery = RecoveryStepper(self.config.recovery, self.config.gait)
         self.contacts = ContactMeasurement()
         self._obs_contacts = ContactMeasurement()
         self._cache: tuple | None = None
@@ -167,6 +171,7 @@ class AnalyticalController:
         )
         self.stabilizer.reset()
         self.adjuster.reset()
+        self.recovery.reset()
         self._cache = None
         self._ik_cache = None
         self._tick = -1
@@ -277,6 +282,8 @@ class AnalyticalController:
         if self.config.step_adjust.enabled and self.adjuster.update(
             planner, t, com[:2], com_vel[:2], touchdown=touchdown
         ):
+            ref = planner.reference(t)
+        if self.config.recovery.enabled and self.recovery.update(planner, t, com, com_vel):
             ref = planner.reference(t)
         tilt, tilt_rate = pelvis_tilt(data, self._qadr, self._dadr)
         omega = planner.config.omega

@@ -15,6 +15,9 @@ preset                 the controller
                        limits lands sooner: ``step_adjust.step_timing``,
                        ``step_adjust.timing_lateral=False``)
 ``step-timing-dcm4``   ``step-timing`` with DCM feedback gain 4 (``stabilizer.dcm_gain``)
+``recovery``           recovery stepping (:mod:`lipgym.control.recovery`: the next two
+                       footsteps and their timing chosen every tick from the measured DCM),
+                       DCM feedback gain 4; no step adjustment
 =====================  ==================================================================
 """
 
@@ -24,6 +27,7 @@ import dataclasses
 from typing import Any
 
 from lipgym.control.controller import ControllerConfig
+from lipgym.control.recovery import RecoveryConfig
 from lipgym.control.stabilizer import StabilizerConfig
 from lipgym.control.step_adjust import StepAdjustConfig
 from lipgym.errors import ConfigError
@@ -42,6 +46,9 @@ CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
     "step-timing": ControllerConfig(step_adjust=_STEP_TIMING),
     "step-timing-dcm4": ControllerConfig(
         step_adjust=_STEP_TIMING, stabilizer=StabilizerConfig(dcm_gain=4.0)
+    ),
+    "recovery": ControllerConfig(
+        recovery=RecoveryConfig(enabled=True), stabilizer=StabilizerConfig(dcm_gain=4.0)
     ),
 }
 

@@ -1,0 +1,389 @@
+"""Recovery stepping: where and when the next two footsteps land, from the measured DCM.
+
+Every control tick the walking plan must satisfy the paper's boundedness constraint (eq. 16) at
+the measured state: the measured divergent component ``ξ = x_c + ẋ_c/ω`` (eq. 20) equals the
+plan's ``x_u*(t)``. With the ZMP on the footholds (a held level per footstep ``z_j``, a smooth
+transfer of duration ``d_j`` after its landing ``T_j``), eq. 16 is a sum of the paper's step basis
+functions (Sec. V, eq. 21–23):
+
+    x_u*(t) = z_c + Σ_{j > c} (z_j − z_{j−1}) s_j(t),     s_j(t) = x_u*(t; U(· − T_j)),
+
+``z_c`` the current support and ``s_j`` the boundedness value of the held unit step of landing
+``j``. Before the transfer ``s_j = σ(d_j) e^{−ω(T_j − t)}``, ``σ(d)`` the value at its start, so
+a landing moved by ``Δ`` (every later one with it) scales its term and every later one by
+``e^{−ωΔ}``, in closed form.
+
+The choice. Let ``f`` be the first footstep still free (the swinging foot, or the next to lift
+when the swing is about to land or in double support). Free are its position shift ``u_f``
+(moving every later footstep with it), the shift ``u_{f+1}`` of the one after (and every later
+one), the ZMP offset ``m`` held on the current sole until the next transfer (the ankle band
+``|m| ≤ ankle``), and the timing: landing ``f`` sooner by ``Δ_f ≤ 0`` and the single support of
+``f + 1`` shorter by ``Δ_{f+1} ≤ 0``. Eq. 16 at the measured ``ξ`` is linear in the shifts,
+
+    m (1 − s'_{c+1}) + u_f s'_f + u_{f+1} s'_{f+1} = ξ − z_fixed − (z_f − z_{f−1}) s'_f − A'_{f+1}
+
+(primes: after the timing change; ``z_fixed`` the terms of landings already fixed, ``A_{f+1}``
+everything from landing ``f + 1`` on), per axis of the heading frame of the foot ``f`` steps
+past. For each timing on a grid, the smallest weighted shifts within the bounds (kinematic reach
+of each step relative to the foot before it, no foot crossing, the swinging foot's reachable
+distance in the time left, the ankle band) solve it — a quadratic program with one equality and
+box bounds, solved exactly by clipping (:func:`min_norm_box`); what the bounds cannot cover is
+the residual. The timing with the least ``residual_weight·r² + Σ u² + timing_weight·Δ²`` wins;
+the nominal timing is kept while it leaves no residual. The plan is then rebuilt from the
+measured state (:meth:`GaitPlanner.replan`: eq. 16–18), so the reference the stabilizer and the
+reward see is the bounded solution through the chosen footsteps. The footsteps after ``f + 1``
+keep their nominal increments, and the next rolling-horizon extension places them from the
+command again: the walk returns to the command within two steps.
+
+Two steps of lookahead matter because the DCM diverges by ``e^{ω T}`` per step (≈ 25× for the
+default 0.8 s step): an error left after the first recovery step asks 25× as much of the
+second, so the first step's place and time are chosen knowing what the second can still do.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lipgym.errors import ConfigError
+from lipgym.gait import GaitConfig, GaitPlanner
+from lipgym.lip import BoundedCoM, PiecewisePolynomial
+
+__all__ = ["RecoveryConfig", "RecoveryStepper", "min_norm_box", "transfer_value"]
+
+
+@dataclass(frozen=True)
+class RecoveryConfig:
+    """Recovery stepping settings (lengths in m in the heading frame of the foot stepped past,
+    times in s).
+
+    Attributes:
+        enabled: choose the footsteps and their timing online (:class:`RecoveryStepper`).
+        ankle_x, ankle_y: ZMP offset the stance sole may take before any footstep moves.
+        deadband: footstep changes smaller than this are not made.
+        reach_forward, reach_backward: farthest landing ahead of / behind the foot stepped past.
+        min_width, max_width: lateral distance of a landing from the foot stepped past, on its
+            own side (``min_width`` keeps the feet from crossing).
+        swing_speed: average horizontal speed a re-targeted swing may need to its new target.
+        min_swing_left: the swinging foot is not re-targeted later than this before landing.
+        min_time_to_land: earliest landing after now that a sooner landing may ask.
+        min_single_support: shortest single support a re-timing may leave.
+        timing_resolution: grid of the landing times tried.
+        retime: allow sooner landings and shorter single supports (else positions only).
+        next_step: also shift the footstep after the first free one (two steps of lookahead).
+        timing_weight: cost of a landing moved by 1 s, against 1 m of footstep shift (1/s²·m²).
+        residual_tolerance: eq. 16 left unmet by at most this at the nominal timing keeps it.
+        double_support_trigger: in double support (or a swing about to land), act only where
+            the DCM error the sole's band leaves exceeds this (m).
+        residual_weight: cost of 1 m of eq. 16 left unsatisfied, against 1 m of footstep shift.
+        next_step_weight: cost of 1 m of shift of the second step, against the first's.
+    """
+
+    enabled: bool = False
+    ankle_x: float = 0.05
+    ankle_y: float = 0.02
+    deadband: float = 0.01
+    reach_forward: float = 0.40
+    reach_backward: float = 0.25
+    min_width: float = 0.12
+    max_width: float = 0.40
+    swing_speed: float = 1.5
+    min_swing_left: float = 0.10
+    min_time_to_land: float = 0.15
+    min_single_support: float = 0.3
+    timing_resolution: float = 0.04
+    retime: bool = True
+    next_step: bool = True
+    timing_weight: float = 0.5
+    residual_tolerance: float = 0.005
+    double_support_trigger: float = 0.02
+    residual_weight: float = 1000.0
+    next_step_weight: float = 1.0
+
+    def __post_init__(self) -> None:
+        for name in (
+            "ankle_x",
+            "ankle_y",
+            "deadband",
+            "reach_forward",
+            "reach_backward",
+            "min_width",
+            "min_swing_left",
+            "min_time_to_land",
+            "timing_weight",
+            "residual_tolerance",
+            "double_support_trigger",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ConfigError(f"recovery.{name} must be finite and >= 0, got {v}")
+        for name in (
+            "max_width",
+            "swing_speed",
+            "min_single_support",
+            "timing_resolution",
+            "residual_weight",
+            "next_step_weight",
+        ):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"recovery.{name} must be finite and > 0, got {v}")
+        if self.min_width > self.max_width:
+            raise ConfigError(
+                f"recovery.min_width must be <= max_width ({self.max_width}), got {self.min_width}"
+            )
+
+
+def min_norm_box(
+    target: NDArray[np.float64],
+    lever: NDArray[np.float64],
+    lo: NDArray[np.float64],
+    hi: NDArray[np.float64],
+    weight: NDArray[np.float64],
+) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """``argmin Σ w_i v_i²`` subject to ``Σ a_i v_i = b`` and ``lo ≤ v ≤ hi``, batched; where the
+    bounds cannot meet ``b``, the ``v`` in the box nearest to meeting it.
+
+    Args:
+        target: ``b``, shape ``(...)``.
+        lever: ``a > 0``, shape ``(..., n)``.
+        lo, hi: bounds, shape ``(..., n)``, ``lo ≤ hi``.
+        weight: ``w > 0``, shape ``(n,)`` or ``(..., n)``.
+
+    Returns ``(v (..., n), residual b − a·v (...))``. The problem is separable but for one
+    constraint, so its solution is ``v_i(λ) = clip(λ a_i / w_i, lo_i, hi_i)`` for the multiplier
+    ``λ`` with ``a·v(λ) = b``. ``a·v(λ)`` is piecewise linear and non-decreasing in ``λ``, with
+    breakpoints where a variable meets a bound: it is evaluated there and ``λ`` interpolated on
+    the segment that holds ``b`` (exact; ``a·lo`` and ``a·hi`` are its ends).
+    """
+    b = np.asarray(target, dtype=float)
+    a = np.asarray(lever, dtype=float)
+    lo = np.asarray(lo, dtype=float)
+    hi = np.asarray(hi, dtype=float)
+    g = a / np.broadcast_to(np.asarray(weight, dtype=float), a.shape)
+    bp = np.sort(np.concatenate([lo / g, hi / g], axis=-1), axis=-1)  # (..., 2n)
+    f = (
+        a[..., None, :]
+        * np.clip(bp[..., :, None] * g[..., None, :], lo[..., None, :], hi[..., None, :])
+    ).sum(axis=-1)  # (..., 2n)
+    m = bp.shape[-1]
+    j = np.clip((f <= b[..., None]).sum(axis=-1) - 1, 0, m - 2)
+    take = np.take_along_axis
+    f0, f1 = take(f, j[..., None], -1)[..., 0], take(f, j[..., None] + 1, -1)[..., 0]
+    l0, l1 = take(bp, j[..., None], -1)[..., 0], take(bp, j[..., None] + 1, -1)[..., 0]
+    frac = np.clip(np.divide(b - f0, f1 - f0, out=np.zeros_like(b), where=f1 > f0), 0.0, 1.0)
+    lam = l0 + frac * (l1 - l0)
+    v = np.clip(lam[..., None] * g, lo, hi)
+    return v, b - (a * v).sum(axis=-1)
+
+
+@lru_cache(maxsize=64)
+def _transfer_table(duration: float, omega: float, kind: str) -> tuple[float, NDArray, NDArray]:
+    u = PiecewisePolynomial.transfer(0.0, duration, 0.0, 1.0, kind=kind, t0=-1.0)
+    grid = np.linspace(0.0, duration, 33)
+    values = BoundedCoM(u, omega, xs0=0.0).divergent(grid)
+    return float(values[0]), grid, np.asarray(values, dtype=float)
+
+
+def transfer_value(tau: float, duration: float, omega: float, kind: str = "quintic") -> float:
+    """``x_u*`` (eq. 16) of the held unit step whose transfer of ``duration`` (s) started ``tau``
+    seconds ago (``tau < 0``: starts in ``−tau`` s): ``σ e^{ω tau}`` before it, 1 after it."""
+    sigma, grid, values = _transfer_table(round(float(duration), 9), float(omega), kind)
+    if tau <= 0.0:
+        return sigma * math.exp(omega * tau)
+    if tau >= duration:
+        return 1.0
+    return float(np.interp(tau, grid, values))
+
+
+def _rot(yaw: float) -> NDArray[np.float64]:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([[c, -s], [s, c]])
+
+
+@dataclass
+class RecoveryDecision:
+    """One change the recovery made (plan time ``t``; footstep indices global)."""
+
+    t: float
+    index: int  # the first free footstep's global placement index
+    shifts: NDArray[np.float64]  # (2, 2) world (dx, dy) of footsteps index, index + 1 (m)
+    sooner: NDArray[np.float64]  # (2,) its landing and the next one's single support (s, ≤ 0)
+    residual: NDArray[np.float64]  # (2,) eq. 16 left unmet after it (m, world)
+
+
+class RecoveryStepper:
+    """Applies :class:`RecoveryConfig` to a :class:`GaitPlanner`, once per control tick.
+
+    Attributes:
+        decisions: every change made this episode (:class:`RecoveryDecision`).
+        n_retimes: number of changes that moved a landing sooner.
+    """
+
+    def __init__(self, config: RecoveryConfig, gait: GaitConfig) -> None:
+        self.config = config
+        self.gait = gait
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the episode's decisions (call with a new plan)."""
+        self.decisions: list[RecoveryDecision] = []
+        self.n_retimes = 0
+
+    def _zmp_point(self, step) -> NDArray[np.float64]:
+        off = self.gait.zmp_offset_x
+        return np.array([step.x + off * math.cos(step.yaw), step.y + off * math.sin(step.yaw)])
+
+    def update(
+        self,
+        planner: GaitPlanner,
+        t: float,
+        com: NDArray[np.float64],
+        com_vel: NDArray[np.float64],
+    ) -> bool:
+        """Re-choose the next two footsteps and their timing at plan time ``t`` (s) from the
+        measured CoM state (m, m/s, world); True if the plan changed (it is then rebuilt from
+        that state)."""
+        cfg, gait = self.config, self.gait
+        if not cfg.enabled or planner.stopping:
+            return False
+        plan = planner.plan
+        om = gait.omega
+        n = len(plan.placements)
+        k = bisect.bisect_right(plan.t_lift, t) - 1  # the current step
+        if k < 2 or t >= plan.transfer_end:
+            return False  # the start from standing, or standing
+        in_air = t < plan.t_land[k]
+        f = k if in_air and plan.t_land[k] - t >= cfg.min_swing_left else k + 1
+        if f + 1 >= n - 1:
+            return False  # the stop: its last footstep stays beside the other
+        com = np.asarray(com, dtype=float)[:2]
+        xi = com + np.asarray(com_vel, dtype=float)[:2] / om
+        pl = plan.placements
+        z = [self._zmp_point(p) for p in pl]
+        # s_j of every landing after the current support c = k − 1
+        s = {
+            j: transfer_value(t - plan.t_land[j], plan.transfers[j], om, gait.transfer)
+            for j in range(k, n)
+        }
+        z_fixed = z[k - 1] + sum(((z[j] - z[j - 1]) * s[j] for j in range(k, f)), np.zeros(2))
+        term_f = z[f] - z[f - 1]
+        tail = sum(((z[j] - z[j - 1]) * s[j] for j in range(f + 1, n)), np.zeros(2))
+        # the timing grid: Δ_f (landing f sooner) and Δ_{f+1} (f + 1's single support shorter)
+        res = cfg.timing_resolution
+        if f == k:  # in the air: the landing itself
+            earliest = max(t + cfg.min_time_to_land, plan.t_lift[f] + cfg.min_single_support)
+        else:
+            earliest = max(plan.t_lift[f] + cfg.min_single_support, t + cfg.min_time_to_land)
+        room_f = max(plan.t_land[f] - earliest, 0.0) if cfg.retime else 0.0
+        room_g = (
+            max(plan.t_land[f + 1] - plan.t_lift[f + 1] - cfg.min_single_support, 0.0)
+            if cfg.retime
+            else 0.0
+        )
+        d_f = -res * np.arange(math.floor(room_f / res + 1e-9) + 1)
+        d_g = -res * np.arange(math.floor(room_g / res + 1e-9) + 1)
+        # frame of the foot f steps past
+        ref_step = pl[f - 1]
+        r = _rot(ref_step.yaw)
+        out_f = 1.0 if pl[f].side == 0 else -1.0
+        rel_f = r.T @ (pl[f].xy - ref_step.xy)
+        rel_g = r.T @ (pl[f + 1].xy - pl[f].xy)
+        box = np.array([[-cfg.reach_backward, cfg.min_width], [cfg.reach_forward, cfg.max_width]])
+        lo_f = np.array([box[0, 0], box[0, 1] if out_f > 0 else -box[1, 1]]) - rel_f
+        hi_f = np.array([box[1, 0], box[1, 1] if out_f > 0 else -box[0, 1]]) - rel_f
+        lo_g = np.array([box[0, 0], -box[1, 1] if out_f > 0 else box[0, 1]]) - rel_g
+        hi_g = np.array([box[1, 0], -box[0, 1] if out_f > 0 else box[1, 1]]) - rel_g
+        if not cfg.next_step:
+            lo_g = hi_g = np.zeros(2)
+        # candidates (C,): Δ_f × Δ_g
+        df, dg = np.meshgrid(d_f, d_g, indexing="ij")
+        df, dg = df.ravel(), dg.ravel()
+        g1 = np.exp(-om * df)  # s'_f / s_f
+        g2 = np.exp(-om * (df + dg))  # s'_{f+1} / s_{f+1}, and the tail's
+        s_f = s[f] * g1
+        s_g = s[f + 1] * g2
+        # the plan's ZMP offset on the support fades over the transfer in progress while at
+        # least half of it is left, else over the next one (GaitPlanner._build)
+        j_fade = k
+        if t >= plan.t_land[k] and plan.t_land[k] + plan.transfers[k] - t < 0.5 * plan.transfers[k]:
+            j_fade = k + 1
+        if j_fade < f:
+            lever_m = np.full_like(s_f, 1.0 - s[j_fade])
+        elif j_fade == f:
+            lever_m = 1.0 - s_f
+        else:
+            lever_m = 1.0 - s[j_fade] * g2
+        err = xi[None, :] - z_fixed - term_f[None, :] * s_f[:, None] - tail[None, :] * g2[:, None]
+        e_loc = err @ r  # (C, 2) in the frame: (R^T e) per row
+        lever = np.stack(
+            [lever_m, s_f, np.maximum(s_g, 1e-12)], axis=-1
+        )  # (C, 3), the same on both axes
+        lever = np.broadcast_to(lever[:, None, :], (len(df), 2, 3))
+        ankle = np.array([cfg.ankle_x, cfg.ankle_y])
+        lo = np.empty((len(df), 2, 3))
+        hi = np.empty((len(df), 2, 3))
+        lo[:, :, 0], hi[:, :, 0] = -ankle, ankle
+        lo[:, :, 1], hi[:, :, 1] = lo_f, hi_f
+        lo[:, :, 2], hi[:, :, 2] = lo_g, hi_g
+        if f == k:  # the swinging foot reaches only so far in the time it has left
+            foot = plan.swings[f].evaluate(t)[0][:2]
+            reach = cfg.swing_speed * np.maximum(plan.t_land[f] + df - t, 1e-3)
+            to_target = r.T @ (pl[f].xy - foot)
+            lo[:, :, 1] = np.maximum(lo[:, :, 1], -reach[:, None] - to_target)
+            hi[:, :, 1] = np.minimum(hi[:, :, 1], reach[:, None] - to_target)
+            hi[:, :, 1] = np.maximum(hi[:, :, 1], lo[:, :, 1])
+        weight = np.array([1e-4, 1.0, cfg.next_step_weight])
+        # the nominal timing first (candidate 0): re-timed only where it leaves eq. 16 unmet
+        v0, r0 = min_norm_box(e_loc[:1], lever[:1], lo[:1], hi[:1], weight)
+        # the DCM error the sole's band leaves (m, per axis)
+        excess = float(np.abs(e_loc[0] - lever[0, :, 0] * v0[0, :, 0]).max())
+        if f != k and excess < cfg.double_support_trigger:
+            return False  # double support: the stabilizer's ZMP takes small errors
+        if float(np.abs(r0).max()) <= cfg.residual_tolerance or len(df) == 1:
+            v, resid, best = v0, r0, 0
+        else:
+            v, resid = min_norm_box(e_loc, lever, lo, hi, weight)
+            cost = (
+                cfg.residual_weight * (resid**2).sum(axis=-1)
+                + (v[:, :, 1] ** 2).sum(axis=-1)
+                + cfg.next_step_weight * (v[:, :, 2] ** 2).sum(axis=-1)
+                + cfg.timing_weight * (df**2 + dg**2)
+            )
+            best = int(np.argmin(cost))
+        u_f, u_g = r @ v[best, :, 1], r @ v[best, :, 2]
+        sooner_f, sooner_g = float(df[best]), float(dg[best])
+        moved = max(float(np.hypot(*u_f)), float(np.hypot(*u_g))) >= max(cfg.deadband, 1e-9)
+        if not moved and sooner_f == 0.0 and sooner_g == 0.0:
+            return False
+        if sooner_f < 0.0:
+            if f == k:
+                planner.land_earlier(f, plan.t_land[f] + sooner_f, t)
+            else:
+                planner.set_single_support(f, plan.t_land[f] - plan.t_lift[f] + sooner_f, t)
+        if sooner_g < 0.0:
+            ss = plan.t_land[f + 1] - plan.t_lift[f + 1] + sooner_g
+            planner.set_single_support(f + 1, ss, t)
+        if moved:
+            planner.shift_footstep(f, float(u_f[0]), float(u_f[1]), t)
+            if cfg.next_step and float(np.hypot(*u_g)) > 1e-6:
+                planner.shift_footstep(f + 1, float(u_g[0]), float(u_g[1]), t)
+        gid = plan.first_index + f
+        planner.replan(t, com, np.asarray(com_vel, dtype=float)[:2])
+        self.decisions.append(
+            RecoveryDecision(
+                t=t,
+                index=gid,
+                shifts=np.array([u_f, u_g]),
+                sooner=np.array([sooner_f, sooner_g]),
+                residual=r @ resid[best],
+            )
+        )
+        if sooner_f < 0.0 or sooner_g < 0.0:
+            self.n_retimes += 1
+        return True
