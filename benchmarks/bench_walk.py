@@ -1,13 +1,15 @@
 """Acceptance benchmark of the plan-only walking controller (flat ground, many seeds).
 
     python benchmarks/bench_walk.py [--seeds 20] [--workers 2] [--quick] [--json out.json]
-        [--push] [--only NAME ...]
+        [--push] [--only NAME ...] [--presets registered,recovery]
 
 Every run starts standing in the crouch (the seed perturbs the initial joint state), walks with
 the command for the scenario's duration, then stops and stands for 2 s; a run survives if it
 never falls. The table gives, per scenario, survivals over seeds and the means of the metrics of
 :class:`lipgym.walk.WalkResult`; the acceptance lines check them against the issue's figures.
-``--push`` adds the push-recovery sweep of ``benchmarks/bench_push.py``.
+``--push`` adds the push-recovery sweep of ``benchmarks/bench_push.py``. ``--presets`` runs every
+scenario on each controller preset (:mod:`lipgym.control.presets`), the runs of one seed side by
+side in the same worker pool, and prints each preset's controller cost as a ratio of the first's.
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ from multiprocessing import get_context
 
 import numpy as np
 
+from lipgym.control import controller_preset
 from lipgym.robots import G1, load_model
 from lipgym.walk import WalkScenario, simulate_walk
 
@@ -54,8 +57,8 @@ def _init() -> None:
     _ROBOT = load_model(G1)
 
 
-def _run(args: tuple[Case, int]) -> dict:
-    case, seed = args
+def _run(args: tuple[Case, int, str]) -> dict:
+    case, seed, preset = args
     scenario = WalkScenario(
         speed=case.speed,
         lateral=case.lateral,
@@ -64,12 +67,14 @@ def _run(args: tuple[Case, int]) -> dict:
         stand=2.0,
         seed=seed,
     )
-    res = simulate_walk(scenario, _ROBOT)
-    return {"case": case.name, "seed": seed, **res.metrics()}
+    res = simulate_walk(scenario, _ROBOT, controller_preset(preset))
+    return {"case": case.name, "seed": seed, "preset": preset, **res.metrics()}
 
 
-def run_cases(cases, seeds: int, workers: int) -> list[dict]:
-    jobs = [(c, s) for c in cases for s in range(seeds)]
+def run_cases(
+    cases, seeds: int, workers: int, presets: tuple[str, ...] = ("registered",)
+) -> list[dict]:
+    jobs = [(c, s, p) for c in cases for s in range(seeds) for p in presets]
     if workers <= 1:
         _init()
         return [_run(j) for j in jobs]
@@ -169,7 +174,16 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--only", nargs="*", help="scenario name prefixes to run")
     p.add_argument("--push", action="store_true", help="also run the push-recovery sweep")
     p.add_argument("--json", help="write all rows and the summary here")
+    p.add_argument(
+        "--presets", default="registered", help="controller presets, comma-separated"
+    )
     args = p.parse_args(argv)
+    presets = tuple(x.strip() for x in args.presets.split(",") if x.strip())
+    try:
+        for name in presets:
+            controller_preset(name)
+    except ValueError as e:
+        p.error(str(e))
     cases = list(CASES)
     if args.only:
         cases = [c for c in cases if any(c.name.startswith(o) for o in args.only)]
@@ -178,12 +192,22 @@ def main(argv: list[str] | None = None) -> dict:
         seeds = min(seeds, 3)
         cases = [Case(c.name, c.speed, 10.0, c.lateral, c.yaw_rate) for c in cases]
     t0 = time.perf_counter()
-    rows = run_cases(cases, seeds, args.workers)
-    summary = summarize(rows)
-    lines = acceptance(summary) if not args.quick else []
-    print(f"plan-only controller, {seeds} seeds, {args.workers} workers")
-    print(format_report(summary, lines))
-    result = {"rows": rows, "summary": summary}
+    rows = run_cases(cases, seeds, args.workers, presets)
+    result: dict = {"rows": rows, "summary": {}}
+    for name in presets:
+        summary = summarize([r for r in rows if r["preset"] == name])
+        lines = acceptance(summary) if not args.quick else []
+        print(f"\nplan-only controller ({name}), {seeds} seeds, {args.workers} workers")
+        print(format_report(summary, lines))
+        result["summary"][name] = summary
+    if len(presets) > 1:
+        first = {s["case"]: s for s in result["summary"][presets[0]]}
+        print(f"\ncontroller µs per 20 ms, median, relative to {presets[0]} (same seeds)")
+        for name in presets[1:]:
+            for s in result["summary"][name]:
+                base = first[s["case"]]["controller_us_per_20ms"]
+                us = s["controller_us_per_20ms"]
+                print(f"  {name:<18}{s['case']:<26}{us:>7.0f} / {base:>5.0f} µs = {us / base:.2f}×")
     if args.push:
         import bench_push
 

@@ -303,33 +303,13 @@ class GaitPlanner:
         self._swings[index] = sw.retime(t, t_land)
         self._t_land[index] = float(t_land)
         self._transfers[index] = ds
-        for j in range(index + 1, len(self._placements)):
-            self._t_lift[j] += shift
-            self._t_land[j] += shift
-            sw_j = self._swings[j]
-            if sw_j is not None:
-                self._swings[j] = SwingTrajectory.between(
-                    self._placements[j - 2].pose,
-                    self._placements[j].pose,
-                    self._t_lift[j],
-                    self._t_land[j],
-                    sw_j.height,
-                    sw_j.depth,
-                )
+        self._delay(index + 1, shift)
 
-    def set_single_support(self, index: int, duration: float, t: float) -> None:
-        """Give placement ``index``, not lifted yet at ``t``, a single support of ``duration`` (s):
-        it lands ``t_lift + duration`` and every later lift-off and landing moves with it (the
-        same single and double supports). Call :meth:`replan` after."""
-        if not 2 <= index < len(self._placements):
-            raise ValueError(f"index must be in [2, {len(self._placements)}), got {index}")
-        if not t < self._t_lift[index]:
-            raise ValueError(f"placement {index} has lifted off by t = {t}")
-        if not (math.isfinite(duration) and duration > 0.0):
-            raise ValueError(f"duration must be finite and > 0 s, got {duration}")
-        shift = self._t_lift[index] + float(duration) - self._t_land[index]
-        for j in range(index, len(self._placements)):
-            if j > index:
+    def _delay(self, first: int, shift: float, land_only: bool = False) -> None:
+        """Move the lift-off (unless ``land_only`` for ``first``) and landing of placement
+        ``first`` and every later one by ``shift`` (s), their swings rebuilt for the new times."""
+        for j in range(first, len(self._placements)):
+            if j > first or not land_only:
                 self._t_lift[j] += shift
             self._t_land[j] += shift
             sw = self._swings[j]
@@ -342,6 +322,18 @@ class GaitPlanner:
                     sw.height,
                     sw.depth,
                 )
+
+    def set_single_support(self, index: int, duration: float, t: float) -> None:
+        """Give placement ``index``, not lifted yet at ``t``, a single support of ``duration`` (s):
+        it lands ``t_lift + duration`` and every later lift-off and landing moves with it (the
+        same single and double supports). Call :meth:`replan` after."""
+        if not 2 <= index < len(self._placements):
+            raise ValueError(f"index must be in [2, {len(self._placements)}), got {index}")
+        if not t < self._t_lift[index]:
+            raise ValueError(f"placement {index} has lifted off by t = {t}")
+        if not (math.isfinite(duration) and duration > 0.0):
+            raise ValueError(f"duration must be finite and > 0 s, got {duration}")
+        self._delay(index, self._t_lift[index] + float(duration) - self._t_land[index], True)
 
     def shift_footstep(self, index: int, dx: float, dy: float, t: float) -> None:
         """Move placement ``index`` (position in the current list) by (dx, dy) (m) at time ``t``.
