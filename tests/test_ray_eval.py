@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import shutil
 
+import pytest
 from raytools import WorkerKiller, run
 
 from agents.evaluation import runner
@@ -94,3 +95,24 @@ def test_a_worker_killed_mid_episode_is_retried_and_reported(ray_head, trained_r
     assert ex["tasks"] == 4 and ex["retries"] == 1 and ex["attempts"] == 5
     (retried,) = ex["retried"]
     assert killer.killed in retried["pids"] and retried["attempts"] == 2
+
+
+def test_the_printed_report_says_which_episodes_were_retried():
+    from agents.evaluation.cli import executor_line
+
+    retried = [{"job": [1, 0, None, 3], "attempts": 2}]
+    info = {"kind": "ray", "address": "HEAD:6379", "nodes": 2, "cpus": 4.0, "tasks": 6,
+            "attempts": 7, "retries": 1, "retried": retried}  # fmt: skip
+    assert executor_line(info) == (
+        "episodes: 6 Ray tasks on HEAD:6379 (2 node(s), 4 CPUs), 7 attempts; 1 retried after "
+        "its worker died (jobs (1, 0, None, 3))"
+    )
+    assert executor_line({"kind": "pool", "workers": 2}) == "episodes: pool, 2 worker(s)"
+
+
+def test_an_empty_ray_address_is_exit_2(capsys):
+    from agents.evaluation import cli
+
+    with pytest.raises(SystemExit) as exc:
+        cli.main(["--ray", " ", "--suite", "flat"])
+    assert exc.value.code == 2 and "--ray" in capsys.readouterr().err

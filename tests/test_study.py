@@ -120,3 +120,16 @@ def _cmdline(pid: int) -> bytes:
             return fh.read()
     except OSError:
         return b""
+
+
+def test_a_study_folder_is_not_overwritten_and_resume_needs_one(tmp_path):
+    out = tmp_path / "study"
+    (out / "tune").mkdir(parents=True)
+    cmd = [sys.executable, "-m", "agents.study", str(EXAMPLE), "--out"]
+    res = subprocess.run([*cmd, str(out)], cwd=REPO, env=ENV, capture_output=True, text=True)
+    assert res.returncode == 2 and "--resume" in res.stderr
+    res = subprocess.run(
+        [*cmd, str(tmp_path / "none"), "--resume"], cwd=REPO, env=ENV, capture_output=True,
+        text=True,
+    )  # fmt: skip
+    assert res.returncode == 2 and "no study" in res.stderr

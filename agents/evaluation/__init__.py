@@ -7,6 +7,8 @@
 - :mod:`~agents.evaluation.episode`: the episode loop;
 - :mod:`~agents.evaluation.metrics`: per (agent, scenario) metrics;
 - :mod:`~agents.evaluation.runner`: the whole run in worker processes;
+- :mod:`~agents.evaluation.ray_executor`: the episodes as Ray tasks (``evaluate.py --ray``;
+  imported only then);
 - :mod:`~agents.evaluation.report`, :mod:`~agents.evaluation.compare`: tables, CSV, plots and
   the comparison with plan-only;
 - :mod:`~agents.evaluation.cli`: ``evaluate.py``.

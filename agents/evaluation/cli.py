@@ -208,6 +208,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         p.error(f"--push-speed must be in [{lo:g}, {hi:g}] m/s, got {args.push_speed}")
     if args.ray is not None and importlib.util.find_spec("ray") is None:
         p.error('--ray needs Ray: pip install -e ".[ray]"')
+    if args.ray is not None and not args.ray.strip():
+        p.error("--ray: an empty address (leave it out for a Ray instance started here)")
     quick = args.quick
     episodes = args.episodes or (3 if quick else 20)
     push_episodes = args.push_episodes or (QUICK_PUSH_EPISODES if quick else PUSH_EPISODES)
@@ -218,22 +220,25 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             for path in ckpts
             for c in (last_checkpoints(path, args.last) if Path(path).is_dir() else [path])
         ]
-    report = evaluate(
-        ckpts,
-        suite=args.suite,
-        episodes=episodes,
-        push_episodes=push_episodes,
-        push_speed=args.push_speed,
-        push_level_step=QUICK_LEVEL_STEP if quick else PUSH_LEVEL_STEP,
-        seed=args.seed,
-        workers=args.workers,
-        env_kwargs=env_kwargs,
-        max_episode_steps=args.max_episode_steps,
-        own_baseline=args.own_baseline,
-        progress=not args.quiet,
-        trust_pickle=args.trust_pickle,
-        ray=args.ray,
-    )
+    try:
+        report = evaluate(
+            ckpts,
+            suite=args.suite,
+            episodes=episodes,
+            push_episodes=push_episodes,
+            push_speed=args.push_speed,
+            push_level_step=QUICK_LEVEL_STEP if quick else PUSH_LEVEL_STEP,
+            seed=args.seed,
+            workers=args.workers,
+            env_kwargs=env_kwargs,
+            max_episode_steps=args.max_episode_steps,
+            own_baseline=args.own_baseline,
+            progress=not args.quiet,
+            trust_pickle=args.trust_pickle,
+            ray=args.ray,
+        )
+    except ConnectionError as exc:  # --ray ADDRESS: no cluster there
+        p.error(f"--ray {args.ray}: {exc}")
     if not args.quiet:
         print_report(report)
         print(executor_line(report["executor"]))
