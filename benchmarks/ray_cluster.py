@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import os
 import secrets
+import shutil
 import signal
 import socket
 import subprocess
@@ -56,7 +57,8 @@ def ray_node(num_cpus: int, head: str | None = None, timeout_s: float = 90.0) ->
     """A Ray node with ``num_cpus`` CPUs on 127.0.0.1: the head of a new cluster (a free port,
     a temporary directory of its own) or, with ``head`` (its address), a worker node joining
     it. Stopped after: SIGTERM to its ``ray start`` (which stops what it started), then
-    SIGKILL to whatever of its process group (its own session) is left."""
+    SIGKILL to whatever of its process group (its own session) is left, and its temporary
+    directory removed."""
     tmp = tempfile.mkdtemp(prefix="ray", dir="/tmp")  # short: Ray's socket paths live in it
     log = Path(tmp) / "node.log"
     cmd = [str(RAY), "start", "--block", "--node-ip-address", "127.0.0.1"]
@@ -86,6 +88,7 @@ def ray_node(num_cpus: int, head: str | None = None, timeout_s: float = 90.0) ->
         with contextlib.suppress(ProcessLookupError):
             os.killpg(proc.pid, signal.SIGKILL)
         proc.wait()
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 @contextlib.contextmanager
