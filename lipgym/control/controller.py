@@ -283,7 +283,7 @@ class AnalyticalController:
             planner, t, com[:2], com_vel[:2], touchdown=touchdown
         ):
             ref = planner.reference(t)
-        if self.config.recovery.enabled and self.recovery.update(planner, t, com, com_vel):
+        if self.config.recovery.enabled and self.recovery.update(planner, t, com, com_vel, ref.dcm):
             ref = planner.reference(t)
         tilt, tilt_rate = pelvis_tilt(data, self._qadr, self._dadr)
         omega = planner.config.omega

@@ -78,6 +78,8 @@ class RecoveryConfig:
         next_step: also shift the footstep after the first free one (two steps of lookahead).
         timing_weight: cost of a landing moved by 1 s, against 1 m of footstep shift (1/s²·m²).
         residual_tolerance: eq. 16 left unmet by at most this at the nominal timing keeps it.
+        search_always: whenever a footstep moves, choose the timing by the cost too (else only
+            where the nominal timing leaves eq. 16 unmet).
         double_support_trigger: in double support (or a swing about to land), act only where
             the DCM error the sole's band leaves exceeds this (m).
         residual_weight: cost of 1 m of eq. 16 left unsatisfied, against 1 m of footstep shift.
@@ -100,6 +102,7 @@ class RecoveryConfig:
     retime: bool = True
     next_step: bool = True
     timing_weight: float = 0.5
+    search_always: bool = False
     residual_tolerance: float = 0.005
     double_support_trigger: float = 0.02
     residual_weight: float = 1000.0
@@ -239,16 +242,40 @@ class RecoveryStepper:
         off = self.gait.zmp_offset_x
         return np.array([step.x + off * math.cos(step.yaw), step.y + off * math.sin(step.yaw)])
 
+    def _quiet(self, plan, t: float, k: int, f: int, xi, dcm_ref, om: float) -> bool:
+        """Whether the nominal choice changes nothing, from the plan's own ``x_u*`` (``dcm_ref``)
+        and two basis values: the sole's band absorbs the error, or the footstep change it asks
+        is below the dead band (the cheap test run every tick before the full solve)."""
+        cfg, gait = self.config, self.gait
+        fade = plan.correction_fade
+        held = 1.0
+        if fade is not None:
+            held = 1.0 - transfer_value(t - fade[0], fade[1] - fade[0], om, gait.transfer)
+        c, s_ = math.cos(plan.placements[f - 1].yaw), math.sin(plan.placements[f - 1].yaw)
+        ex = xi[0] - dcm_ref[0] + plan.correction[0] * held  # x_u* without the plan's offset
+        ey = xi[1] - dcm_ref[1] + plan.correction[1] * held
+        ex, ey = c * ex + s_ * ey, -s_ * ex + c * ey
+        j = k
+        if t >= plan.t_land[k] and plan.t_land[k] + plan.transfers[k] - t < 0.5 * plan.transfers[k]:
+            j = k + 1
+        lever = 1.0 - transfer_value(t - plan.t_land[j], plan.transfers[j], om, gait.transfer)
+        over = max(abs(ex) - cfg.ankle_x * lever, abs(ey) - cfg.ankle_y * lever, 0.0)
+        if f != k:
+            return over < cfg.double_support_trigger
+        s_f = transfer_value(t - plan.t_land[f], plan.transfers[f], om, gait.transfer)
+        return over < cfg.deadband * s_f
+
     def update(
         self,
         planner: GaitPlanner,
         t: float,
         com: NDArray[np.float64],
         com_vel: NDArray[np.float64],
+        dcm_ref: NDArray[np.float64] | None = None,
     ) -> bool:
         """Re-choose the next two footsteps and their timing at plan time ``t`` (s) from the
         measured CoM state (m, m/s, world); True if the plan changed (it is then rebuilt from
-        that state)."""
+        that state). ``dcm_ref``: the current plan's ``x_u*`` at ``t`` if the caller has it."""
         cfg, gait = self.config, self.gait
         if not cfg.enabled or planner.stopping:
             return False
@@ -264,6 +291,10 @@ class RecoveryStepper:
             return False  # the stop: its last footstep stays beside the other
         com = np.asarray(com, dtype=float)[:2]
         xi = com + np.asarray(com_vel, dtype=float)[:2] / om
+        if dcm_ref is None:
+            dcm_ref = plan.reference(t).dcm
+        if self._quiet(plan, t, k, f, xi, dcm_ref, om):
+            return False
         pl = plan.placements
         z = [self._zmp_point(p) for p in pl]
         # s_j of every landing after the current support c = k − 1
@@ -345,7 +376,10 @@ class RecoveryStepper:
         excess = float(np.abs(e_loc[0] - lever[0, :, 0] * v0[0, :, 0]).max())
         if f != k and excess < cfg.double_support_trigger:
             return False  # double support: the stabilizer's ZMP takes small errors
-        if float(np.abs(r0).max()) <= cfg.residual_tolerance or len(df) == 1:
+        quiet = float(np.abs(v0[0, :, 1:]).max()) < cfg.deadband
+        if len(df) == 1 or (
+            float(np.abs(r0).max()) <= cfg.residual_tolerance and (quiet or not cfg.search_always)
+        ):
             v, resid, best = v0, r0, 0
         else:
             v, resid = min_norm_box(e_loc, lever, lo, hi, weight)

@@ -182,8 +182,10 @@ class GaitPlanner:
         i = int(np.searchsorted(ends, t, side="right"))
         if i < starts.size and starts[i] < t and ends[i] - t < 0.5 * durations[i]:
             i += 1
+        fade = None
         if i < starts.size:
             a, b = starts[i], ends[i]
+            fade = (float(a), float(b))
             basis = PiecewisePolynomial.from_levels(
                 [1.0, 0.0], [a], [b - a], t0=min(a, t), kind=c.transfer
             )
@@ -219,6 +221,7 @@ class GaitPlanner:
             transfers=tuple(self._transfers),
             correction=corr,
             first_index=self._first_index,
+            correction_fade=fade,
         )
         return plan
 

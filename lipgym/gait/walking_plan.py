@@ -75,6 +75,8 @@ class WalkingPlan:
         transfers: per placement, the double support after its landing (s): ``double_support``
             unless :meth:`GaitPlanner.land_earlier` shortened it.
         correction: δ per axis (m) of the boundedness correction at ``t_start``.
+        correction_fade: the transfer ``(start, end)`` (s) over which that correction (a ZMP
+            offset of the support at ``t_start``) fades out; None: it is held for good.
         first_index: global index of ``placements[0]``.
     """
 
@@ -92,6 +94,7 @@ class WalkingPlan:
     transfers: tuple[float, ...]
     correction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
     first_index: int = 0
+    correction_fade: tuple[float, float] | None = None
 
     def _step_at(self, t: float) -> int:
         """Index of the last placement lifted at or before ``t`` (the current step), ≥ 1."""
