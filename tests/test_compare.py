@@ -99,3 +99,52 @@ def test_walking_differences_inside_the_noise_are_marked():
     rows = {r["metric"]: r for r in vs_plan_only({"results": [plan, res]})}
     assert rows["survival_rate"]["noise"] == "within noise"
     assert rows["vel_rms_mps"]["noise"] == "measurable"
+
+
+def _push_report(name, outcome, angles, seed=0):
+    row = {
+        "agent": name,
+        "scenario": "push",
+        "push_levels_Ns": [2.0 * (i + 1) for i in range(len(outcome))],
+        "push_outcome": outcome,
+        "push_angles": angles,
+    }
+    return {"results": [row], "seed": seed, "push_episodes": len(angles), "push_speed_mps": 0.25}
+
+
+def test_two_reports_of_the_same_draws_compare_paired():
+    import numpy as np
+    import pytest
+
+    from agents.evaluation.compare import paired_across
+
+    rng = np.random.default_rng(0)
+    angles = list(rng.uniform(-3, 3, 24))
+    levels = np.arange(1, 13)[:, None]
+    weak = (levels * 2 < rng.uniform(6, 10, 24)[None, :]).astype(int).tolist()
+    strong = (levels * 2 < rng.uniform(14, 18, 24)[None, :]).astype(int).tolist()
+    a, b = _push_report("strong", strong, angles), _push_report("weak", weak, angles)
+    row = paired_across((a, "strong"), (b, "weak"))
+    assert row["verdict"] == "better" and row["difference_ci"][0] > 0
+    with pytest.raises(ValueError, match="push directions differ"):
+        paired_across((a, "strong"), (_push_report("weak", weak, angles[::-1]), "weak"))
+    with pytest.raises(ValueError, match="seed differ"):
+        paired_across((a, "strong"), (_push_report("weak", weak, angles, seed=1), "weak"))
+    with pytest.raises(ValueError, match="no push benchmark result of agent 'other'"):
+        paired_across((a, "other"), (b, "weak"))
+
+
+def test_report_cli_pairs_two_reports(tmp_path, capsys):
+    import json
+
+    import numpy as np
+
+    from agents.evaluation.report import main
+
+    angles = list(np.linspace(-3, 3, 8))
+    outcome = [[1] * 8, [1] * 4 + [0] * 4, [0] * 8, [0] * 8]
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.json").write_text(json.dumps(_push_report(name, outcome, angles)))
+    main([str(tmp_path / "a.json"), "--pair", "a", str(tmp_path / "b.json"), "b"])
+    out = capsys.readouterr().out
+    assert "a vs b (push): J50 difference +0 N·s" in out and "no measurable difference" in out

@@ -46,6 +46,7 @@ def test_errors_are_typed_and_still_value_errors(tmp_path):
         (["--env-kwargs", "residual_scale=7"], "residual_scale must be in [0.0, 1.0]"),
         (["--env-kwargs", "controller=fastest"], "controller preset must be one of"),
         (["--suite", "flat,stairs"], "unknown suite(s) ['stairs']"),
+        (["--plan-only", "checkpoints/residual-ppo"], "--plan-only evaluates no checkpoint"),
     ],
 )
 def test_bad_evaluation_options_exit_2(argv, words, capsys):

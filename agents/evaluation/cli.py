@@ -12,12 +12,12 @@ and its training config (``config.json`` ``env_config``) compared field by field
 scenario's (differences are reported, the run goes on; the fields a scenario sets itself are
 expected and not reported). The plan-only baseline (zero residual on the registered controller)
 always runs on the same scenarios and seeds. With no checkpoint given, the shipped ones under
-``checkpoints/`` are evaluated. Each checkpoint acts through the control interface it was
-trained with (``prior``, ``action`` and their scales) and on the controller it was trained on
-top of (its preset, e.g. ``step-timing-dcm4``, or any controller options away from the
-defaults), unless ``--env-kwargs`` sets them; a second baseline, plan-only on that controller,
-runs beside ``plan-only`` and is named by its preset (``plan-only(step-timing-dcm4)``), so the
-table shows what the residual adds to its own prior and what it gives over the registered
+``checkpoints/`` are evaluated (``--plan-only``: none). Each checkpoint acts through the control
+interface it was trained with (``prior``, ``action`` and their scales) and on the controller it
+was trained on top of (its preset, e.g. ``step-timing-dcm4``, or any controller options away
+from the defaults), unless ``--env-kwargs`` sets them; a second baseline, plan-only on that
+controller, runs beside ``plan-only`` and is named by its preset (``plan-only(step-timing-dcm4)``),
+so the table shows what the residual adds to its own prior and what it gives over the registered
 controller (``--own-baseline`` / ``--no-own-baseline`` force it).
 
 Suites (:mod:`agents.evaluation.scenarios`): ``flat`` (the default command range of
@@ -180,6 +180,12 @@ def build_parser() -> argparse.ArgumentParser:
         "cluster, all of its CPUs",
     )
     add_trust_pickle(p)
+    p.add_argument(
+        "--plan-only",
+        action="store_true",
+        help="plan-only alone (on the controller --env-kwargs sets): no checkpoint, not even "
+        "the shipped ones",
+    )
     p.add_argument("--quiet", action="store_true", help="no table, no progress")
     return p
 
@@ -213,7 +219,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     quick = args.quick
     episodes = args.episodes or (3 if quick else 20)
     push_episodes = args.push_episodes or (QUICK_PUSH_EPISODES if quick else PUSH_EPISODES)
-    ckpts = args.checkpoints or shipped_checkpoints(SHIPPED_CHECKPOINTS)
+    if args.plan_only and args.checkpoints:
+        p.error("--plan-only evaluates no checkpoint; leave out the checkpoints or the flag")
+    ckpts = [] if args.plan_only else args.checkpoints or shipped_checkpoints(SHIPPED_CHECKPOINTS)
     if args.last is not None:
         ckpts = [
             c

@@ -138,6 +138,29 @@ def _paired_push(agent: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
     )
 
 
+def paired_across(a: tuple[dict[str, Any], str], b: tuple[dict[str, Any], str]) -> dict[str, Any]:
+    """Agent ``a[1]`` of report ``a[0]`` against agent ``b[1]`` of report ``b[0]`` on the push
+    benchmark, paired: two reports of the same draws (the same seed, episodes, push speed and
+    so the same starts, directions and env seeds) compare episode by episode as one report's
+    agents do. :class:`ValueError` naming what differs, or a missing agent."""
+    rows = []
+    for report, name in (a, b):
+        row = next(
+            (r for r in report["results"] if r["agent"] == name and "push_outcome" in r), None
+        )
+        if row is None:
+            have = [r["agent"] for r in report["results"] if "push_outcome" in r]
+            raise ValueError(f"no push benchmark result of agent {name!r}; the report has {have}")
+        rows.append(row)
+    for key in ("seed", "push_episodes", "push_speed_mps"):  # env seeds follow from the seed
+        if a[0].get(key) != b[0].get(key):
+            raise ValueError(f"the reports' {key} differ: {a[0].get(key)} vs {b[0].get(key)}")
+    if not np.allclose(rows[0]["push_angles"], rows[1]["push_angles"]):
+        raise ValueError("the reports' push directions differ: not the same draws")
+    pair = _paired_push(rows[0], rows[1])
+    return {"agent": a[1], "baseline": b[1], "scenario": rows[0]["scenario"], **pair}
+
+
 def push_comparisons(report: dict[str, Any]) -> list[dict[str, Any]]:
     """Paired J50 comparisons of the push benchmark: each agent against plan-only, and each
     checkpoint against the plan-only baseline on its own controller where the report has one:

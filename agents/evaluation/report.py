@@ -246,11 +246,32 @@ def main(argv: list[str] | None = None) -> list[Path]:
     p.add_argument("report", type=Path, help="an evaluate.py --json report")
     p.add_argument("--plot", type=Path, help="write the plots into this directory")
     p.add_argument("--csv", type=Path, help="write the result table here")
+    p.add_argument(
+        "--pair",
+        nargs=3,
+        metavar=("AGENT", "OTHER_REPORT", "OTHER_AGENT"),
+        help="the push benchmark's paired J50 comparison of AGENT (this report) against "
+        "OTHER_AGENT of OTHER_REPORT, a report of the same draws",
+    )
     args = p.parse_args(argv)
-    try:
-        report = json.loads(args.report.read_text())
-    except (OSError, ValueError) as exc:
-        p.error(f"cannot read {args.report}: {exc}")
+
+    def read(path: Path) -> dict:
+        try:
+            return json.loads(path.read_text())
+        except (OSError, ValueError) as exc:
+            p.error(f"cannot read {path}: {exc}")
+
+    report = read(args.report)
+    if args.pair:
+        from agents.evaluation.compare import paired_across
+        from agents.evaluation.push_report import push_lines
+
+        name, other, other_name = args.pair
+        try:
+            row = paired_across((report, name), (read(Path(other)), other_name))
+        except ValueError as exc:
+            p.error(str(exc))
+        print(push_lines({"results": [], "push_vs_plan_only": [row]})[0])
     written = write_plots(report, args.plot) if args.plot else []
     if args.csv:
         write_csv(report, args.csv)
