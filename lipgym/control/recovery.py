@@ -90,7 +90,7 @@ class RecoveryConfig:
     ankle_x: float = 0.05
     ankle_y: float = 0.02
     deadband: float = 0.01
-    reach_forward: float = 0.40
+    reach_forward: float = 0.25
     reach_backward: float = 0.25
     min_width: float = 0.12
     max_width: float = 0.40
