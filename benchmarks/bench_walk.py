@@ -174,9 +174,7 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--only", nargs="*", help="scenario name prefixes to run")
     p.add_argument("--push", action="store_true", help="also run the push-recovery sweep")
     p.add_argument("--json", help="write all rows and the summary here")
-    p.add_argument(
-        "--presets", default="registered", help="controller presets, comma-separated"
-    )
+    p.add_argument("--presets", default="registered", help="controller presets, comma-separated")
     args = p.parse_args(argv)
     presets = tuple(x.strip() for x in args.presets.split(",") if x.strip())
     try:

@@ -115,7 +115,7 @@ def _in_swing(planner, k: int = 4, into: float = 0.15) -> float:
 
 def test_a_dcm_ahead_moves_the_swinging_foot_and_reanchors_the_plan():
     gait, planner = _walking_planner()
-    rec = RecoveryStepper(RecoveryConfig(enabled=True), gait)
+    rec = RecoveryStepper(RecoveryConfig(enabled=True, reach_forward=0.4), gait)  # within reach
     t = _in_swing(planner)
     k = bisect.bisect_right(planner.plan.t_lift, t) - 1
     target = planner.plan.placements[k].xy.copy()
