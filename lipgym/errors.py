@@ -10,7 +10,10 @@ Both derive from ``ValueError`` (bad input), so code that catches ``ValueError``
 
 from __future__ import annotations
 
-__all__ = ["CheckpointError", "ConfigError"]
+import math
+from collections.abc import Iterable
+
+__all__ = ["CheckpointError", "ConfigError", "check_fields"]
 
 
 class ConfigError(ValueError):
@@ -20,3 +23,15 @@ class ConfigError(ValueError):
 class CheckpointError(ValueError):
     """A checkpoint that cannot be used: missing, unreadable, corrupt, crashed, or made for
     another env (the message names the file)."""
+
+
+def check_fields(
+    obj: object, names: Iterable[str], positive: bool = False, prefix: str = ""
+) -> None:
+    """:class:`ConfigError` unless every field ``names`` of ``obj`` is finite and ``>= 0``
+    (``> 0`` with ``positive``); the message names ``prefix + name`` and the value."""
+    for name in names:
+        v = getattr(obj, name)
+        if not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
+            bound = "> 0" if positive else ">= 0"
+            raise ConfigError(f"{prefix}{name} must be finite and {bound}, got {v}")

@@ -50,7 +50,7 @@ from functools import lru_cache
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.errors import ConfigError
+from lipgym.errors import ConfigError, check_fields
 from lipgym.gait import GaitConfig, GaitPlanner
 from lipgym.lip import BoundedCoM, PiecewisePolynomial
 
@@ -109,33 +109,13 @@ class RecoveryConfig:
     next_step_weight: float = 1.0
 
     def __post_init__(self) -> None:
-        for name in (
-            "ankle_x",
-            "ankle_y",
-            "deadband",
-            "reach_forward",
-            "reach_backward",
-            "min_width",
-            "min_swing_left",
-            "min_time_to_land",
-            "timing_weight",
-            "residual_tolerance",
-            "double_support_trigger",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"recovery.{name} must be finite and >= 0, got {v}")
-        for name in (
-            "max_width",
-            "swing_speed",
-            "min_single_support",
-            "timing_resolution",
-            "residual_weight",
-            "next_step_weight",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v > 0):
-                raise ConfigError(f"recovery.{name} must be finite and > 0, got {v}")
+        nonneg = ("ankle_x", "ankle_y", "deadband", "reach_forward", "reach_backward")
+        nonneg += ("min_width", "min_swing_left", "min_time_to_land", "timing_weight")
+        check_fields(
+            self, (*nonneg, "residual_tolerance", "double_support_trigger"), False, "recovery."
+        )
+        positive = ("max_width", "swing_speed", "min_single_support", "timing_resolution")
+        check_fields(self, (*positive, "residual_weight", "next_step_weight"), True, "recovery.")
         if self.min_width > self.max_width:
             raise ConfigError(
                 f"recovery.min_width must be <= max_width ({self.max_width}), got {self.min_width}"

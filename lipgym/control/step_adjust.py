@@ -69,7 +69,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.errors import ConfigError
+from lipgym.errors import ConfigError, check_fields
 from lipgym.gait import GaitConfig, GaitPlanner
 from lipgym.lip import basis_step, boundedness_constraint
 
@@ -125,26 +125,24 @@ class StepAdjustConfig:
     timing_lateral: bool = True
 
     def __post_init__(self) -> None:
-        for name in (
-            "gain",
-            "deadband",
-            "ankle_x",
-            "ankle_y",
-            "min_swing_left",
-            "max_forward",
-            "max_backward",
-            "max_outward",
-            "max_inward",
-            "min_time_to_land",
-            "min_single_support",
-            "recovery_double_support",
-        ):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ConfigError(f"{name} must be finite and >= 0, got {v}")
-        res = self.timing_resolution
-        if not (math.isfinite(res) and res > 0):
-            raise ConfigError(f"timing_resolution must be finite and > 0, got {res}")
+        check_fields(
+            self,
+            (
+                "gain",
+                "deadband",
+                "ankle_x",
+                "ankle_y",
+                "min_swing_left",
+                "max_forward",
+                "max_backward",
+                "max_outward",
+                "max_inward",
+                "min_time_to_land",
+                "min_single_support",
+                "recovery_double_support",
+            ),
+        )
+        check_fields(self, ("timing_resolution",), positive=True)
 
 
 def _beyond(
