@@ -43,6 +43,18 @@ def test_without_ray_nothing_of_it_is_imported(trained_run):
     run(["-c", code])
 
 
+def test_the_episode_task_is_sent_by_reference_so_a_worker_sets_its_context_up_once():
+    """Ray pickles the task's function; sent by value it would carry a copy of the module's
+    ``_WORKER``, and every task would load the robot and the policies again."""
+    code = (
+        "import ray.cloudpickle as cp; from agents.evaluation import ray_executor as rx; "
+        "fn = rx._episode_task._function; "
+        "assert fn is rx._episode; "
+        "assert cp.loads(cp.dumps(fn)) is fn, 'the task function was pickled by value'"
+    )
+    run(["-c", code])
+
+
 def test_local_ray_gives_the_pool_results_and_extends_push_sweeps(trained_run, tmp_path):
     """``--ray`` alone: a Ray instance started by the command, 2 CPUs; the push benchmark's
     levels are extended per agent (two levels without a survivor) as with the pool."""

@@ -154,10 +154,15 @@ def _materialize(key: str, context: dict[str, Any]) -> None:
     _WORKER.update(key=key, dir=tmp)
 
 
-@ray.remote(num_cpus=1)
 def _episode(key: str, boxed: list, attempts, job: tuple) -> tuple[dict[str, Any], int]:
     """One job ``(agent, scenario, level, index)`` of the context in ``boxed[0]`` (an
-    object ref, fetched once per worker); ``(its record, this worker's pid)``."""
+    object ref, fetched once per worker and run); ``(its record, this worker's pid)``.
+
+    A plain function of this module, made a task below: Ray's pickler then sends it by
+    reference, so the worker runs this module's own function and sees its :data:`_WORKER`.
+    (A function defined under ``@ray.remote`` is sent by value, with a copy of the globals
+    it names: its ``_WORKER`` would stay empty, and every task would set its context up
+    again, the robot and the policies reloaded for every episode.)"""
     pid = os.getpid()
     ray.get(attempts.begin.remote(job, pid, ray.get_runtime_context().get_node_id()))
     if _WORKER.get("key") != key:
@@ -165,6 +170,9 @@ def _episode(key: str, boxed: list, attempts, job: tuple) -> tuple[dict[str, Any
     from agents.evaluation import runner
 
     return runner._run_job(job), pid
+
+
+_episode_task = ray.remote(num_cpus=1)(_episode)
 
 
 class RayJobs:
@@ -190,7 +198,7 @@ class RayJobs:
 
     def __call__(self, jobs: list[tuple]) -> list[dict[str, Any]]:
         self.progress.total += len(jobs)
-        task = _episode.options(max_retries=self.retries, retry_exceptions=False)
+        task = _episode_task.options(max_retries=self.retries, retry_exceptions=False)
         refs = [task.remote(self.key, [self.ref], self.attempts, job) for job in jobs]
         self.tasks += len(refs)
         index = {ref: i for i, ref in enumerate(refs)}
