@@ -67,8 +67,7 @@ def push_phase_time(config: ControllerConfig, phase: float, step: int = 4) -> fl
     ``step``'s lift-off (1: the first swing), as the push benchmark draws its starts."""
     if not (math.isfinite(phase) and 0.0 <= phase < 1.0):
         raise ValueError(f"push_phase must be in [0, 1), got {phase}")
-    gait = config.gait
-    return gait.start_duration + (step - 1 + 2.0 * phase) * gait.step_duration
+    return config.gait.lift_off(step) + 2.0 * phase * config.gait.step_duration
 
 
 @dataclass(frozen=True)
@@ -331,10 +330,6 @@ def simulate_walk(
         res.series["recovery"] = np.array(
             [[d.t, *d.shifts.ravel(), *d.sooner] for d in ctl.recovery.decisions]
         ).reshape(-1, 7)
-        pl = ctl.planner.plan
-        res.series["placements"] = np.array(
-            [[p.x, p.y, p.side, tl] for p, tl in zip(pl.placements, pl.t_land, strict=True)]
-        )
     return res
 
 

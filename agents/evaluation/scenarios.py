@@ -109,8 +109,7 @@ def _lift_off(cfg: WalkEnvConfig, push_step: int) -> float:
     """Lift-off (plan time, s) of step ``push_step`` (1: the first swing)."""
     if isinstance(push_step, bool) or not isinstance(push_step, int) or push_step < 1:
         raise ValueError(f"push_step must be an integer >= 1 (1: the first swing), got {push_step}")
-    gait = cfg.controller.gait
-    return gait.start_duration + (push_step - 1) * (gait.single_support + gait.double_support)
+    return cfg.controller.gait.lift_off(push_step)
 
 
 def _on_grid(t: float, physics_dt: float) -> float:

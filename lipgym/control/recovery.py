@@ -78,8 +78,6 @@ class RecoveryConfig:
         next_step: also shift the footstep after the first free one (two steps of lookahead).
         timing_weight: cost of a landing moved by 1 s, against 1 m of footstep shift (1/s²·m²).
         residual_tolerance: eq. 16 left unmet by at most this at the nominal timing keeps it.
-        search_always: whenever a footstep moves, choose the timing by the cost too (else only
-            where the nominal timing leaves eq. 16 unmet).
         double_support_trigger: in double support (or a swing about to land), act only where
             the DCM error the sole's band leaves exceeds this (m).
         residual_weight: cost of 1 m of eq. 16 left unsatisfied, against 1 m of footstep shift.
@@ -102,7 +100,6 @@ class RecoveryConfig:
     retime: bool = True
     next_step: bool = True
     timing_weight: float = 0.5
-    search_always: bool = False
     residual_tolerance: float = 0.005
     double_support_trigger: float = 0.02
     residual_weight: float = 1000.0
@@ -184,6 +181,14 @@ def transfer_value(tau: float, duration: float, omega: float, kind: str = "quint
     return float(np.interp(tau, grid, values))
 
 
+def _fade_landing(plan, t: float, k: int) -> int:
+    """The landing whose transfer a plan rebuilt at ``t`` fades its ZMP offset over: the one in
+    progress while at least half of it is left, else the next (:meth:`GaitPlanner._build`);
+    ``k`` is the current step."""
+    left = plan.t_land[k] + plan.transfers[k] - t
+    return k + 1 if t >= plan.t_land[k] and left < 0.5 * plan.transfers[k] else k
+
+
 def _rot(yaw: float) -> NDArray[np.float64]:
     c, s = math.cos(yaw), math.sin(yaw)
     return np.array([[c, -s], [s, c]])
@@ -235,9 +240,7 @@ class RecoveryStepper:
         ex = xi[0] - dcm_ref[0] + plan.correction[0] * held  # x_u* without the plan's offset
         ey = xi[1] - dcm_ref[1] + plan.correction[1] * held
         ex, ey = c * ex + s_ * ey, -s_ * ex + c * ey
-        j = k
-        if t >= plan.t_land[k] and plan.t_land[k] + plan.transfers[k] - t < 0.5 * plan.transfers[k]:
-            j = k + 1
+        j = _fade_landing(plan, t, k)
         lever = 1.0 - transfer_value(t - plan.t_land[j], plan.transfers[j], om, gait.transfer)
         over = max(abs(ex) - cfg.ankle_x * lever, abs(ey) - cfg.ankle_y * lever, 0.0)
         if f != k:
@@ -319,11 +322,7 @@ class RecoveryStepper:
         g2 = np.exp(-om * (df + dg))  # s'_{f+1} / s_{f+1}, and the tail's
         s_f = s[f] * g1
         s_g = s[f + 1] * g2
-        # the plan's ZMP offset on the support fades over the transfer in progress while at
-        # least half of it is left, else over the next one (GaitPlanner._build)
-        j_fade = k
-        if t >= plan.t_land[k] and plan.t_land[k] + plan.transfers[k] - t < 0.5 * plan.transfers[k]:
-            j_fade = k + 1
+        j_fade = _fade_landing(plan, t, k)
         if j_fade < f:
             lever_m = np.full_like(s_f, 1.0 - s[j_fade])
         elif j_fade == f:
@@ -356,10 +355,7 @@ class RecoveryStepper:
         excess = float(np.abs(e_loc[0] - lever[0, :, 0] * v0[0, :, 0]).max())
         if f != k and excess < cfg.double_support_trigger:
             return False  # double support: the stabilizer's ZMP takes small errors
-        quiet = float(np.abs(v0[0, :, 1:]).max()) < cfg.deadband
-        if len(df) == 1 or (
-            float(np.abs(r0).max()) <= cfg.residual_tolerance and (quiet or not cfg.search_always)
-        ):
+        if len(df) == 1 or float(np.abs(r0).max()) <= cfg.residual_tolerance:
             v, resid, best = v0, r0, 0
         else:
             v, resid = min_norm_box(e_loc, lever, lo, hi, weight)

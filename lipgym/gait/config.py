@@ -114,3 +114,8 @@ class GaitConfig:
     def step_duration(self) -> float:
         """One step: single plus double support (s)."""
         return self.single_support + self.double_support
+
+    def lift_off(self, step: int) -> float:
+        """Planned lift-off (plan time, s) of step ``step`` (1: the first swing) of a walk from
+        standing, before any re-timing."""
+        return self.start_duration + (step - 1) * self.step_duration
