@@ -81,6 +81,13 @@ push-benchmark: $(STAMP)
 		--plot docs/figures/results/push-benchmark-recovery
 	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --push-speed 0 --workers $(NPROC) \
 		--env-kwargs controller=recovery --json docs/results/push_benchmark_recovery_standing.json
+	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --workers $(NPROC) \
+		--env-kwargs controller=quick-recovery \
+		--json docs/results/push_benchmark_quick_recovery.json \
+		--plot docs/figures/results/push-benchmark-quick-recovery
+	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --push-speed 0 --workers $(NPROC) \
+		--env-kwargs controller=quick-recovery \
+		--json docs/results/push_benchmark_quick_recovery_standing.json
 
 # the learning curves of the kept checkpoints (each beside plan-only on its evaluation episodes)
 curves: $(STAMP)

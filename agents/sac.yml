@@ -34,3 +34,7 @@ lipgym/G1WalkRecovery-v0:
   <<: *residual
 lipgym/G1WalkPushRecovery-v0:
   <<: *residual
+lipgym/G1WalkQuickRecovery-v0:
+  <<: *residual
+lipgym/G1WalkPushQuickRecovery-v0:
+  <<: *residual

@@ -41,6 +41,7 @@ class Case:
 
 
 CASES = (
+    Case("forward 0.1 m/s, 60 s", 0.1, 60.0),
     Case("forward 0.25 m/s, 60 s", 0.25, 60.0),
     Case("forward 0.3 m/s, 60 s", 0.3, 60.0),
     Case("forward 0.5 m/s, 30 s", 0.5, 30.0),
@@ -123,6 +124,7 @@ def acceptance(summary: list[dict]) -> list[tuple[str, str, str, bool]]:
                 (level, f"{name}: ≥ {need}/20 survive", f"{s['survived']}/{s['seeds']}", ok)
             )
 
+    surv("forward 0.1 m/s, 60 s", 20, "must")
     surv("forward 0.25 m/s, 60 s", 20, "must")
     surv("turn 0.2 rad/s, 30 s", 20, "must")
     surv("forward 0.3 m/s, 60 s", 20, "target")

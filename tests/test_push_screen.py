@@ -7,7 +7,7 @@ import math
 import gymnasium as gym
 import pytest
 
-from agents.evaluation.scenarios import PUSH_STEP, build_suite, push_time
+from agents.evaluation.scenarios import PUSH_STEP, build_suite, default_push_step, push_time
 from agents.tools.push_screen import format_screen, screen
 from lipgym.envs import make_config
 
@@ -28,19 +28,24 @@ def test_push_step_moves_the_push_by_whole_steps():
         push_time(cfg, dt, 0)
 
 
-def test_a_push_too_early_for_one_push_per_episode_names_push_step():
+def test_a_gait_with_shorter_steps_pushes_a_later_step():
     # a gait of 0.4 s single support pushes step 4 at 2.72 s: the env would push again at 5.5 s
     base = _base(**{"controller.gait.single_support": 0.4})
     with pytest.raises(ValueError, match=r"push_step 4 .*push a later step"):
-        build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002)
-    (sagittal, _) = build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002, push_step=5)
+        build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002, push_step=4)
+    with pytest.raises(ValueError, match=r"push_step 4 lifts off at 2.60 s.*push a later step"):
+        build_suite("push", base, 10.0, 1.0, 0.002, push_step=4)
+    # by default both suites push the first step that leaves the second push outside
+    assert default_push_step(base) == PUSH_STEP + 1
+    assert default_push_step(_base()) == PUSH_STEP  # the registered gait's
+    (sagittal, _) = build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002)
     t = sagittal.overrides["push_interval_range"][0]
     assert t == pytest.approx(push_time(base, 0.002, 5))
-    # the push benchmark's stride starts at the lift-off of that step: 2.6 s there
-    with pytest.raises(ValueError, match=r"push_step 4 lifts off at 2.60 s.*push a later step"):
-        build_suite("push", base, 10.0, 1.0, 0.002)
-    (bench,) = build_suite("push", base, 10.0, 1.0, 0.002, push_step=5, push_episodes=3)
+    # the push benchmark's stride starts at the lift-off of that step: 3.2 s there
+    (bench,) = build_suite("push", base, 10.0, 1.0, 0.002, push_episodes=3)
     assert all(3.2 - 0.002 <= t < 3.2 + 1.2 for t, _, _ in bench.draws)
+    explicit = build_suite("push", base, 10.0, 1.0, 0.002, push_step=5, push_episodes=3)
+    assert explicit[0].draws == bench.draws
 
 
 def test_screen_counts_each_direction_of_the_suite_episodes():

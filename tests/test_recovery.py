@@ -205,3 +205,20 @@ def test_a_pushed_walk_replans_and_walks_on(robot):
     assert res.push_delivered_Ns == pytest.approx(8.0)
     assert len(res.series["recovery"]) > 0
     assert not res.fell
+
+
+def test_quicker_steps_catch_a_push_the_registered_gait_falls_on(robot):
+    # 16 N·s backward, 30 % into the stride: the recovery on 0.8 s steps falls; on 0.49 s steps
+    # (quick-recovery) the next landing comes soon enough to catch it and walk on
+    for preset, falls in (("recovery", True), ("quick-recovery", False)):
+        cfg = controller_preset(preset)
+        scenario = WalkScenario(
+            speed=0.25,
+            duration=8.0,
+            stand=1.0,
+            push_impulse=16.0,
+            push_dir="180",
+            push_time=push_phase_time(cfg, 0.3),
+        )
+        res = simulate_walk(scenario, robot, cfg)
+        assert res.fell is falls, preset

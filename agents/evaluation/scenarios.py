@@ -31,7 +31,9 @@ ALL_SUITES = ("flat", "speed", "push", "mismatch", "rough")
 SPEEDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)  # m/s, the speed suite
 PUSH_SPEED = 0.25  # m/s forward in the push scenarios
 PUSH_LEVELS = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)  # N·s
-PUSH_STEP = 4  # the pushed step (1 = the first swing): its single support is 3.2–3.8 s
+PUSH_STEP = 4  # the earliest pushed step (1 = the first swing): 3.2–3.8 s single support
+# on the registered gait; a gait with shorter steps pushes the first later step that leaves the
+# episode's second push outside it (default_push_step)
 PUSH_PHASE = 0.3  # push start, fraction of that single support
 SURVIVE_AFTER = 3.0  # s after the push start; the episode ends then (so one push only)
 PUSH_LEVEL_STEP = 2.0  # N·s between the push benchmark's levels (its first level too)
@@ -105,8 +107,20 @@ class Scenario:
         return {k: v for k, v in dataclasses.asdict(self).items() if v is not None}
 
 
-def _lift_off(cfg: WalkEnvConfig, push_step: int) -> float:
-    """Lift-off (plan time, s) of step ``push_step`` (1: the first swing)."""
+def default_push_step(cfg: WalkEnvConfig) -> int:
+    """The pushed step of both push suites: the first from :data:`PUSH_STEP` on that lifts off
+    later than ``SURVIVE_AFTER − 0.1`` s (the env pushes again one push interval after the
+    first, so an earlier push would see a second one inside its episode)."""
+    k = PUSH_STEP
+    while cfg.controller.gait.lift_off(k) <= SURVIVE_AFTER - 0.1:
+        k += 1
+    return k
+
+
+def _lift_off(cfg: WalkEnvConfig, push_step: int | None) -> float:
+    """Lift-off (plan time, s) of step ``push_step`` (1: the first swing; None: the default)."""
+    if push_step is None:
+        push_step = default_push_step(cfg)
     if isinstance(push_step, bool) or not isinstance(push_step, int) or push_step < 1:
         raise ValueError(f"push_step must be an integer >= 1 (1: the first swing), got {push_step}")
     return cfg.controller.gait.lift_off(push_step)
@@ -118,7 +132,7 @@ def _on_grid(t: float, physics_dt: float) -> float:
     return round(round(t / physics_dt) * physics_dt - 0.5 * physics_dt, 6)
 
 
-def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int = PUSH_STEP) -> float:
+def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int | None = None) -> float:
     """Start (plan time, s) of the fixed-phase push: ``PUSH_PHASE`` into step ``push_step``'s
     single support, on the physics grid (:func:`_on_grid`)."""
     t = _lift_off(cfg, push_step) + PUSH_PHASE * cfg.controller.gait.single_support
@@ -126,7 +140,11 @@ def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int = PUSH_STEP)
 
 
 def push_draws(
-    cfg: WalkEnvConfig, physics_dt: float, episodes: int, seed: int, push_step: int = PUSH_STEP
+    cfg: WalkEnvConfig,
+    physics_dt: float,
+    episodes: int,
+    seed: int,
+    push_step: int | None = None,
 ) -> tuple[tuple[float, float, int], ...]:
     """The push benchmark's draws: for episode ``i``, ``(start, direction, steps)``.
 
@@ -170,7 +188,7 @@ def build_suite(
     torso_mass: float,
     friction: float,
     physics_dt: float,
-    push_step: int = PUSH_STEP,
+    push_step: int | None = None,
     push_episodes: int = PUSH_EPISODES,
     seed: int = 0,
     push_speed: float = PUSH_SPEED,
@@ -184,7 +202,7 @@ def build_suite(
         friction: nominal floor friction, the pinned value in the other mismatch scenarios.
         physics_dt: the model's physics step (s).
         push_step: the pushed step (the fixed-phase suite) or the first step of the pushed
-            stride (the push benchmark); a gait with shorter steps may need a later one.
+            stride (the push benchmark); None: :func:`default_push_step`.
         push_episodes: the push benchmark's draws (episodes per level).
         seed: the evaluation's base seed (the push benchmark's draws).
         push_speed: the forward command of both push suites (m/s).
@@ -258,7 +276,7 @@ def build_suite(
     raise ValueError(f"unknown suite {suite!r}; known: {[*SUITES, 'all']}")
 
 
-def push_scenario(name: str, base: WalkEnvConfig, robot, push_step: int = PUSH_STEP) -> Scenario:
+def push_scenario(name: str, base: WalkEnvConfig, robot, push_step: int | None = None) -> Scenario:
     """The fixed-phase push suite's scenario ``name`` (a key of :data:`PUSH_DIRECTIONS`) for the
     env config ``base``, on ``robot``'s model (a :class:`lipgym.robots.RobotModel`)."""
     if name not in PUSH_DIRECTIONS:

@@ -18,6 +18,9 @@ preset                 the controller
 ``recovery``           recovery stepping (:mod:`lipgym.control.recovery`: the next two
                        footsteps and their timing chosen every tick from the measured DCM),
                        DCM feedback gain 4; no step adjustment
+``quick-recovery``     ``recovery`` on a quicker gait: 0.45 s single support, 0.04 s double
+                       support (0.49 s steps, registered 0.8 s), re-timed single supports
+                       down to 0.25 s: the next step always comes soon
 =====================  ==================================================================
 """
 
@@ -31,6 +34,7 @@ from lipgym.control.recovery import RecoveryConfig
 from lipgym.control.stabilizer import StabilizerConfig
 from lipgym.control.step_adjust import StepAdjustConfig
 from lipgym.errors import ConfigError
+from lipgym.gait import GaitConfig
 
 __all__ = ["CONTROLLER_PRESETS", "DEFAULT_PRESET", "controller_preset", "preset_name"]
 
@@ -49,6 +53,11 @@ CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
     ),
     "recovery": ControllerConfig(
         recovery=RecoveryConfig(enabled=True), stabilizer=StabilizerConfig(dcm_gain=4.0)
+    ),
+    "quick-recovery": ControllerConfig(
+        recovery=RecoveryConfig(enabled=True, min_single_support=0.25),
+        stabilizer=StabilizerConfig(dcm_gain=4.0),
+        gait=GaitConfig(single_support=0.45, double_support=0.04),
     ),
 }
 

@@ -7,7 +7,8 @@ Registered ids (``import lipgym`` registers them):
   masses, torso mass, PD gains), one-tick actuator latency and observation noise.
 - the same two on each controller preset (:mod:`lipgym.control.presets`):
   ``lipgym/G1WalkStepAdjust-v0``, ``lipgym/G1WalkStepTiming-v0``,
-  ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0`` and their ``G1WalkPush...`` twins
+  ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0``,
+  ``lipgym/G1WalkQuickRecovery-v0`` and their ``G1WalkPush...`` twins
   (:data:`PRESET_ENV_IDS`).
 
 ``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
@@ -48,6 +49,7 @@ _PRESET_SUFFIX = {
     "step-timing": "StepTiming",
     "step-timing-dcm4": "StepTimingDCM4",
     "recovery": "Recovery",
+    "quick-recovery": "QuickRecovery",
 }
 
 #: env id → (controller preset, pushes and randomization on)
