@@ -56,6 +56,10 @@ results: $(STAMP)
 		--env-kwargs plan_step_scale=0.0 plan_zmp_scale=0.0
 	$(EVAL) checkpoints/ablations/plan-timing --suite $(REPORT_SUITES) --json docs/results/plan_timing.json \
 		--csv docs/results/plan_timing.csv --plot docs/figures/results/plan-timing
+	$(EVAL) --plan-only --suite flat,speed,mismatch,rough \
+		--json docs/results/walk_suites_quick_recovery.json
+	$(EVAL) --plan-only --suite flat,speed,mismatch,rough --env-kwargs controller=classic \
+		--json docs/results/walk_suites_classic.json
 	$(MAKE) push-benchmark
 	$(MAKE) curves
 	for d in left:8 right:10 forward:12 backward:12; do \

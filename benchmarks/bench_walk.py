@@ -1,7 +1,7 @@
 """Acceptance benchmark of the plan-only walking controller (flat ground, many seeds).
 
     python benchmarks/bench_walk.py [--seeds 20] [--workers 2] [--quick] [--json out.json]
-        [--push] [--only NAME ...] [--presets registered,recovery]
+        [--push] [--only NAME ...] [--presets classic,quick-recovery]
 
 Every run starts standing in the crouch (the seed perturbs the initial joint state), walks with
 the command for the scenario's duration, then stops and stands for 2 s; a run survives if it
@@ -24,7 +24,7 @@ from multiprocessing import get_context
 
 import numpy as np
 
-from lipgym.control import controller_preset
+from lipgym.control import DEFAULT_PRESET, controller_preset
 from lipgym.robots import G1, load_model
 from lipgym.walk import WalkScenario, simulate_walk
 
@@ -73,7 +73,7 @@ def _run(args: tuple[Case, int, str]) -> dict:
 
 
 def run_cases(
-    cases, seeds: int, workers: int, presets: tuple[str, ...] = ("registered",)
+    cases, seeds: int, workers: int, presets: tuple[str, ...] = (DEFAULT_PRESET,)
 ) -> list[dict]:
     jobs = [(c, s, p) for c in cases for s in range(seeds) for p in presets]
     if workers <= 1:
@@ -176,7 +176,11 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--only", nargs="*", help="scenario name prefixes to run")
     p.add_argument("--push", action="store_true", help="also run the push-recovery sweep")
     p.add_argument("--json", help="write all rows and the summary here")
-    p.add_argument("--presets", default="registered", help="controller presets, comma-separated")
+    p.add_argument(
+        "--presets",
+        default=DEFAULT_PRESET,
+        help=f"controller presets, comma-separated (default: {DEFAULT_PRESET}, the registered one)",
+    )
     args = p.parse_args(argv)
     presets = tuple(x.strip() for x in args.presets.split(",") if x.strip())
     try:

@@ -1,15 +1,16 @@
 """Run the plan-only (analytical) walking controller in MuJoCo and measure it.
 
     python -m lipgym.walk --speed 0.3 [--lateral 0] [--yaw-rate 0] --duration 60 --seed 0
-        [--preset recovery] [--push-impulse N_s --push-dir x|y|-x|-y|DEG
-        (--push-time s | --push-phase P)] [--no-step-adjust]
+        [--preset classic] [--push-impulse N_s --push-dir x|y|-x|-y|DEG
+        (--push-time s | --push-phase P [--push-step K])] [--no-step-adjust]
         [--json metrics.json] [--video walk.mp4] [--plot walk.png]
 
 The robot starts standing in the crouch (the seed perturbs the joint angles slightly), walks with
 the command for ``--duration`` seconds, then stops and stands for ``--stand`` seconds. A push is
 one constant force at the pelvis for 0.1 s; ``--push-phase P`` starts it at the fraction ``P`` of
-the stride from the 4th step's lift-off (the push benchmark's phase), ``--push-dir`` takes a
-direction in degrees from the forward axis (counter-clockwise) or one of the axes.
+the stride from the lift-off of step ``--push-step`` (default 4; the push benchmark's phase),
+``--push-dir`` takes a direction in degrees from the forward axis (counter-clockwise) or one of
+the axes. ``--preset`` picks the controller (default: the registered ``quick-recovery``).
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.control import AnalyticalController, ControllerConfig, controller_preset
+from lipgym.control import DEFAULT_PRESET, AnalyticalController, ControllerConfig, controller_preset
 from lipgym.control.controller import pelvis_tilt
 from lipgym.control.stabilizer import clip_to_support
 from lipgym.gait import Command
@@ -349,10 +350,21 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument(
         "--push-phase",
         type=float,
-        help="push start as the fraction in [0, 1) of the stride from the 4th step's lift-off "
-        "(replaces --push-time)",
+        help="push start as the fraction in [0, 1) of the stride from the lift-off of step "
+        "--push-step (replaces --push-time)",
     )
-    p.add_argument("--preset", default=None, help="controller preset (default: registered)")
+    p.add_argument(
+        "--push-step",
+        type=int,
+        default=4,
+        help="the stride of --push-phase starts at this step's lift-off (1: the first swing; "
+        "the push benchmark's is 4 on 0.8 s steps, 5 on the registered 0.49 s steps)",
+    )
+    p.add_argument(
+        "--preset",
+        default=DEFAULT_PRESET,
+        help=f"controller preset (default: {DEFAULT_PRESET}, the registered one)",
+    )
     p.add_argument("--no-step-adjust", action="store_true", help="disable step adjustment")
     p.add_argument("--step-adjust", action="store_true", help="enable step adjustment")
     p.add_argument("--json", help="write the metrics to this JSON file")
@@ -361,10 +373,10 @@ def main(argv: list[str] | None = None) -> dict:
     args = p.parse_args(argv)
     step_adjust = False if args.no_step_adjust else (True if args.step_adjust else None)
     try:
-        config = controller_preset(args.preset) if args.preset else ControllerConfig()
+        config = controller_preset(args.preset)
         push_time = args.push_time
         if args.push_phase is not None:
-            push_time = push_phase_time(config, args.push_phase)
+            push_time = push_phase_time(config, args.push_phase, args.push_step)
         _push_unit(args.push_dir)
     except ValueError as e:  # ConfigError is one too
         p.error(str(e))

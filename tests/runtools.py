@@ -45,7 +45,9 @@ def untrained_run(path: Path, env_kwargs: dict, seed: int = 0) -> Path:
         "env": EVAL_ENV,
         "algo": "ppo",
         "env_kwargs": env_kwargs,
-        "env_config": config_as_json(make_config(None, **env_kwargs)),
+        "env_config": config_as_json(
+            make_config(None, **{**gym.spec(EVAL_ENV).kwargs, **env_kwargs})
+        ),
         "hyperparams": hp,
     }
     atomic_write_json(path / "config.json", cfg)

@@ -7,6 +7,7 @@ episodes (``--max-episode-steps``: 40–150 env steps = 0.8–3 s) to stay fast.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import re
@@ -26,6 +27,7 @@ from agents.evaluation import (
     runner,
 )
 from agents.evaluation import cli as evaluate_cli
+from lipgym.control import controller_preset
 from lipgym.errors import CheckpointError
 
 pytestmark = pytest.mark.slow  # a training run and many short evaluations
@@ -37,7 +39,7 @@ def test_train_then_evaluate_flat(trained_run, tmp_path):
         assert (trained_run / f"{name}_vecnormalize.pkl").is_file()
     cfg = json.loads((trained_run / "config.json").read_text())
     assert cfg["num_timesteps"] == 2048
-    assert cfg["status"] == "finished" and cfg["controller_preset"] == "registered"
+    assert cfg["status"] == "finished" and cfg["controller_preset"] == "quick-recovery"
     out = tmp_path / "eval.json"
     evaluate_cli.main(
         [str(trained_run), "--suite", "flat", "--episodes", "2", "--max-episode-steps", "50",
@@ -81,15 +83,16 @@ def test_checkpoint_on_the_step_adjustment_gets_its_controller_and_baseline(trai
     run = copy_run(trained_run, tmp_path / "sa")
     cfg_path = run / "config.json"
     cfg = json.loads(cfg_path.read_text())
-    cfg["env_config"]["controller"]["step_adjust"]["enabled"] = True
+    cfg["env_config"]["controller"] = dataclasses.asdict(controller_preset("step-adjust"))
     cfg_path.write_text(json.dumps(cfg))
     report = runner.evaluate([run], suite="flat", episodes=1, max_episode_steps=60)
     names = [a["name"] for a in report["agents"]]
     assert names == ["plan-only", "plan-only(step-adjust)", "sa"]
-    assert [a["preset"] for a in report["agents"]] == ["registered", "step-adjust", "step-adjust"]
+    presets = ["quick-recovery", "step-adjust", "step-adjust"]
+    assert [a["preset"] for a in report["agents"]] == presets
     assert report["agents"][0]["interface"] == {}
-    assert report["agents"][1]["interface"] == {"controller.step_adjust.enabled": True}
-    assert report["agents"][2]["interface"]["controller.step_adjust.enabled"] is True
+    assert report["agents"][1]["interface"] == {"controller": "step-adjust"}
+    assert report["agents"][2]["interface"]["controller"] == "step-adjust"
     assert report["config_mismatches"] == {"sa": []}
     assert [r["agent"] for r in report["results"]] == names
     # the episodes are built with the agent's controller
@@ -98,10 +101,10 @@ def test_checkpoint_on_the_step_adjustment_gets_its_controller_and_baseline(trai
         env = make_env(EVAL_ENV, runner.episode_overrides(sc, None, 0, agent))
         assert env.unwrapped.config.controller.step_adjust.enabled is on
         env.close()
-    # --env-kwargs turn it on for every agent: no second baseline
+    # --env-kwargs set that controller for every agent: no second baseline
     report = runner.evaluate(
         [run], suite="flat", episodes=1, max_episode_steps=20,
-        env_kwargs={"controller.step_adjust.enabled": True},
+        env_kwargs={"controller": "step-adjust"},
     )  # fmt: skip
     assert [a["name"] for a in report["agents"]] == ["plan-only", "sa"]
     assert report["agents"][0]["interface"] == {}
@@ -113,6 +116,7 @@ def test_checkpoint_on_the_step_timing_gets_it_and_its_baseline(trained_run, tmp
     run = copy_run(trained_run, tmp_path / "st")
     cfg_path = run / "config.json"
     cfg = json.loads(cfg_path.read_text())
+    cfg["env_config"]["controller"] = dataclasses.asdict(controller_preset("classic"))
     sa = cfg["env_config"]["controller"]["step_adjust"]
     sa.update(enabled=True, step_timing=True, timing_lateral=False)
     cfg_path.write_text(json.dumps(cfg))
@@ -120,13 +124,8 @@ def test_checkpoint_on_the_step_timing_gets_it_and_its_baseline(trained_run, tmp
     names = [a["name"] for a in report["agents"]]
     base = "plan-only(step-timing)"  # the preset's name
     assert names == ["plan-only", base, "st"]
-    want = {
-        "controller.step_adjust.enabled": True,
-        "controller.step_adjust.step_timing": True,
-        "controller.step_adjust.timing_lateral": False,
-    }
-    assert report["agents"][1]["interface"] == want
-    assert {k: v for k, v in report["agents"][2]["interface"].items() if k in want} == want
+    assert report["agents"][1]["interface"] == {"controller": "step-timing"}
+    assert report["agents"][2]["interface"]["controller"] == "step-timing"
     assert report["config_mismatches"] == {"st": []}
     sc = runner._STATE["scenarios"][0]
     for agent, on in zip(runner._STATE["agents"], (False, True, True), strict=True):
@@ -142,15 +141,17 @@ def test_checkpoint_on_other_controller_settings_gets_them_and_its_baseline(trai
     run = copy_run(trained_run, tmp_path / "gain")
     cfg_path = run / "config.json"
     cfg = json.loads(cfg_path.read_text())
-    cfg["env_config"]["controller"]["stabilizer"]["dcm_gain"] = 4.0
+    cfg["env_config"]["controller"] = dataclasses.asdict(controller_preset("classic"))
+    cfg["env_config"]["controller"]["stabilizer"]["dcm_gain"] = 3.5
     cfg_path.write_text(json.dumps(cfg))
     report = runner.evaluate([run], suite="flat", episodes=1, max_episode_steps=20)
     names = [a["name"] for a in report["agents"]]
-    assert names == ["plan-only", "plan-only(stabilizer.dcm_gain=4.0)", "gain"]
-    assert report["agents"][1]["interface"] == {"controller.stabilizer.dcm_gain": 4.0}
+    assert names == ["plan-only", "plan-only(stabilizer.dcm_gain=3.5)", "gain"]
+    want = {"controller": "classic", "controller.stabilizer.dcm_gain": 3.5}
+    assert report["agents"][1]["interface"] == want
     assert report["config_mismatches"] == {"gain": []}
     sc = runner._STATE["scenarios"][0]
-    for agent, gain in zip(runner._STATE["agents"], (3.0, 4.0, 4.0), strict=True):
+    for agent, gain in zip(runner._STATE["agents"], (4.0, 3.5, 3.5), strict=True):
         env = make_env(EVAL_ENV, runner.episode_overrides(sc, None, 0, agent))
         assert env.unwrapped.config.controller.stabilizer.dcm_gain == gain
         env.close()
@@ -161,21 +162,44 @@ def test_baseline_names_are_the_controller_presets():
     what --env-kwargs set for every agent is no one's own controller."""
     from agents.evaluation import STEP_ADJUST, baseline_agents
 
+    classic = {"controller": "classic"}  # a checkpoint's interface names its base controller
     timing = {"controller.step_adjust.step_timing": True}
     lateral = {"controller.step_adjust.timing_lateral": False}
     gain = {"controller.stabilizer.dcm_gain": 4.0}
-    dcm4 = {STEP_ADJUST: True, **timing, **lateral, **gain}
-    agents = baseline_agents([dcm4, {}])
+    dcm4 = {**classic, STEP_ADJUST: True, **timing, **lateral, **gain}
+    agents = baseline_agents([dcm4, {}, {"controller": "quick-recovery"}])
     assert [a.name for a in agents] == ["plan-only", "plan-only(step-timing-dcm4)"]
-    assert [a.preset for a in agents] == ["registered", "step-timing-dcm4"]
-    (_, custom) = baseline_agents([{STEP_ADJUST: True, **timing}])  # lateral timing: no preset
+    assert [a.preset for a in agents] == ["quick-recovery", "step-timing-dcm4"]
+    (_, custom) = baseline_agents([{**classic, STEP_ADJUST: True, **timing}])  # no preset
     assert custom.name == "plan-only(step_adjust.enabled=True,step_adjust.step_timing=True)"
     assert custom.preset is None
+    (_, old) = baseline_agents([classic])  # the controller registered before quick-recovery
+    assert old.name == "plan-only(classic)" and old.preset == "classic"
     shared = {STEP_ADJUST: True, **gain}
-    names = [a.name for a in baseline_agents([{**shared, **timing, **lateral}], shared)]
+    names = [a.name for a in baseline_agents([{**classic, **shared, **timing, **lateral}], shared)]
     assert names == ["plan-only", "plan-only(step-timing-dcm4)"]  # the controller it runs
     assert [a.name for a in baseline_agents([shared], shared)] == ["plan-only"]
     assert [a.name for a in baseline_agents([dcm4], own_controller=False)] == ["plan-only"]
+
+
+def test_a_checkpoint_interface_names_its_controller_preset():
+    """A training config's controller becomes its preset's name (a stored config lacking a
+    newer field reads it as the classic default), or classic and the options away from it."""
+    from agents.evaluation import interface_of
+
+    stored = dataclasses.asdict(controller_preset("classic"))
+    del stored["recovery"]  # written before the controller had recovery stepping
+    assert interface_of({"controller": stored, "action": "joint"}) == {
+        "action": "joint",
+        "controller": "classic",
+    }
+    stored["stabilizer"]["dcm_gain"] = 3.5
+    assert interface_of({"controller": stored}) == {
+        "controller": "classic",
+        "controller.stabilizer.dcm_gain": 3.5,
+    }
+    quick = dataclasses.asdict(controller_preset("quick-recovery"))
+    assert interface_of({"controller": quick}) == {"controller": "quick-recovery"}
 
 
 def test_a_preset_given_for_every_agent_replaces_their_own_controller():
@@ -318,8 +342,12 @@ def test_the_push_benchmark_pairs_its_draws_across_agents(trained_run):
     for level, index in ((0, 1), (1, 0)):
         recs = [runner._run_job((a, 0, level, index)) for a in (0, 1)]
         assert recs[0]["seed"] == recs[1]["seed"]
-        for rec in recs:  # the push started where the draw says (half a physics step early)
-            assert rec["push_start_s"] == pytest.approx(draws[index][0], abs=0.002)
+        phase = draws[index][0]
+        assert 0.0 <= phase < 1.0
+        timing = runner._STATE["scenarios"][0].timing
+        for rec in recs:  # the push started at the drawn phase (half a physics step early)
+            t = timing.start(runner.agent_config(EVAL_ENV, None), phase)
+            assert rec["push_start_s"] == pytest.approx(t, abs=0.002)
             assert rec["push_delivered_Ns"] == pytest.approx(20.0 * (level + 1), rel=1e-6)
     (row,) = report["push_vs_plan_only"]
     assert row["agent"] == "run" and row["baseline"] == "plan-only"

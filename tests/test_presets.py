@@ -7,7 +7,13 @@ import dataclasses
 import gymnasium as gym
 import pytest
 
-from lipgym.control import CONTROLLER_PRESETS, ControllerConfig, controller_preset, preset_name
+from lipgym.control import (
+    CONTROLLER_PRESETS,
+    DEFAULT_PRESET,
+    ControllerConfig,
+    controller_preset,
+    preset_name,
+)
 from lipgym.envs import ENV_IDS, PRESET_ENV_IDS, WalkEnvConfig, env_id_for, make_config
 from lipgym.errors import ConfigError
 
@@ -20,8 +26,12 @@ DCM4 = {
 
 
 def test_a_preset_is_its_dotted_options():
-    assert make_config(None, controller="step-timing-dcm4") == make_config(None, **DCM4)
-    assert make_config(None, controller="registered").controller == ControllerConfig()
+    assert make_config(None, controller="step-timing-dcm4") == make_config(
+        None, controller="classic", **DCM4
+    )
+    # without a preset, dotted options apply on top of the registered one
+    assert make_config(None, **DCM4).controller.recovery.enabled is True
+    assert make_config(None, controller="classic").controller == ControllerConfig()
     assert WalkEnvConfig(controller="step-adjust").controller.step_adjust.enabled is True
     # dotted options apply on top of the preset, whatever the order they are given in
     cfg = make_config(None, **{"controller.stabilizer.dcm_gain": 5.0, "controller": "step-timing"})
@@ -55,12 +65,21 @@ def test_every_preset_has_its_registered_ids(env_id):
     assert {p for p, _ in PRESET_ENV_IDS.values()} == set(CONTROLLER_PRESETS)
 
 
+def test_the_registered_ids_walk_on_the_default_preset():
+    for env_id in ("lipgym/G1Walk-v0", "lipgym/G1WalkPush-v0"):
+        assert PRESET_ENV_IDS[env_id][0] == DEFAULT_PRESET == "quick-recovery"
+    # the controller config's own defaults are the classic preset, which keeps its own ids
+    assert CONTROLLER_PRESETS["classic"] == ControllerConfig()
+    assert env_id_for("classic") == "lipgym/G1WalkClassic-v0"
+    assert env_id_for(DEFAULT_PRESET, push=True) == "lipgym/G1WalkPush-v0"
+
+
 def test_a_stored_config_without_a_newer_field_counts_it_as_default():
     stored = dataclasses.asdict(CONTROLLER_PRESETS["step-adjust"])
     del stored["step_adjust"]["step_timing"], stored["step_adjust"]["timing_lateral"]
     assert preset_name(stored) == "step-adjust"
     stored["step_adjust"]["enabled"] = False
-    assert preset_name(stored) == "registered"
+    assert preset_name(stored) == "classic"
 
 
 def test_the_shipped_checkpoints_name_their_preset():
@@ -72,8 +91,11 @@ def test_the_shipped_checkpoints_name_their_preset():
     root = Path(__file__).resolve().parents[1] / "checkpoints"
     configs = sorted(root.rglob("config.json"))
     assert configs
+    # a run trained while the classic controller was the registered one names it "registered"
+    legacy = {"registered": "classic"}
     for path in configs:
         cfg = json.loads(path.read_text())
-        assert cfg["controller_preset"] == preset_name(cfg["env_config"]["controller"]), path
+        stored = legacy.get(cfg["controller_preset"], cfg["controller_preset"])
+        assert stored == preset_name(cfg["env_config"]["controller"]), path
     shipped = json.loads((root / "residual-ppo-dcm4" / "config.json").read_text())
     assert shipped["controller_preset"] == "step-timing-dcm4"

@@ -19,7 +19,7 @@ def _base(**kwargs):
 
 
 def test_push_step_moves_the_push_by_whole_steps():
-    cfg = _base()
+    cfg = _base(controller="classic")
     gait = cfg.controller.gait
     dt = 0.002
     later = push_time(cfg, dt, PUSH_STEP + 1) - push_time(cfg, dt, PUSH_STEP)
@@ -30,22 +30,49 @@ def test_push_step_moves_the_push_by_whole_steps():
 
 def test_a_gait_with_shorter_steps_pushes_a_later_step():
     # a gait of 0.4 s single support pushes step 4 at 2.72 s: the env would push again at 5.5 s
-    base = _base(**{"controller.gait.single_support": 0.4})
+    base = _base(controller="classic", **{"controller.gait.single_support": 0.4})
     with pytest.raises(ValueError, match=r"push_step 4 .*push a later step"):
         build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002, push_step=4)
     with pytest.raises(ValueError, match=r"push_step 4 lifts off at 2.60 s.*push a later step"):
         build_suite("push", base, 10.0, 1.0, 0.002, push_step=4)
     # by default both suites push the first step that leaves the second push outside
     assert default_push_step(base) == PUSH_STEP + 1
-    assert default_push_step(_base()) == PUSH_STEP  # the registered gait's
+    assert default_push_step(_base(controller="classic")) == PUSH_STEP  # the 0.8 s steps'
     (sagittal, _) = build_suite("push-fixed-phase", base, 10.0, 1.0, 0.002)
-    t = sagittal.overrides["push_interval_range"][0]
+    t = sagittal.episode_overrides(None, 0, base)["push_interval_range"][0]
     assert t == pytest.approx(push_time(base, 0.002, 5))
     # the push benchmark's stride starts at the lift-off of that step: 3.2 s there
     (bench,) = build_suite("push", base, 10.0, 1.0, 0.002, push_episodes=3)
-    assert all(3.2 - 0.002 <= t < 3.2 + 1.2 for t, _, _ in bench.draws)
+    starts = [bench.episode_overrides(0, i, base)["push_interval_range"][0] for i in range(3)]
+    assert all(3.2 - 0.002 <= t < 3.2 + 1.2 for t in starts)
     explicit = build_suite("push", base, 10.0, 1.0, 0.002, push_step=5, push_episodes=3)
-    assert explicit[0].draws == bench.draws
+    assert [explicit[0].episode_overrides(0, i, base) for i in range(3)] == [
+        bench.episode_overrides(0, i, base) for i in range(3)
+    ]
+
+
+def test_each_agent_is_pushed_at_the_drawn_phase_of_its_own_gait():
+    quick = _base(controller="quick-recovery")
+    slow = _base()
+    (bench,) = build_suite("push", slow, 10.0, 1.0, 0.002, push_episodes=8)
+    for cfg in (slow, quick):
+        gait = cfg.controller.gait
+        t0 = gait.lift_off(default_push_step(cfg))
+        for i, (phase, _) in enumerate(bench.draws):
+            ep = bench.episode_overrides(2, i, cfg)
+            t = ep["push_interval_range"][0]
+            assert t == pytest.approx(t0 + phase * 2 * gait.step_duration, abs=0.002)
+            end = ep["max_episode_steps"] * cfg.control_dt  # the episode ends 3 s after it
+            assert t + 3.0 - 1e-9 <= end < t + 3.0 + cfg.control_dt
+    # the fixed-phase push: 30 % into the pushed single support of either gait
+    (sagittal, _) = build_suite("push-fixed-phase", slow, 10.0, 1.0, 0.002)
+    for cfg in (slow, quick):
+        gait = cfg.controller.gait
+        t = sagittal.episode_overrides(None, 0, cfg)["push_interval_range"][0]
+        lift = gait.lift_off(default_push_step(cfg))
+        assert (t - lift) / gait.single_support == pytest.approx(0.3, abs=0.01)
+    with pytest.raises(ValueError, match="cfg"):
+        bench.episode_overrides(0, 0)
 
 
 def test_screen_counts_each_direction_of_the_suite_episodes():

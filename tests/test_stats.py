@@ -120,7 +120,7 @@ def test_a_j50_beyond_a_capped_sweep_is_a_bound():
     from agents.evaluation.scenarios import Scenario
 
     levels = (2.0, 4.0, 6.0)
-    sc = Scenario("push", levels=levels, draws=tuple((3.5, a, 330) for a in _angles(8)))
+    sc = Scenario("push", levels=levels, draws=tuple((0.25, a) for a in _angles(8)))
     eps = [
         {"level": li, "index": i, "survived": li < 2 or i % 4 != 0, "mass_g_N": 327.0,
          "last_second_speed_mps": 0.25, "command_speed_mps": 0.25}

@@ -319,11 +319,11 @@ def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):
     png, js = tmp_path / "trace.png", tmp_path / "trace.json"
     traces = push_trace.main(
         [str(trained_run), "--direction", "right", "--impulse", "4", "--out", str(png)]
-        + ["--json", str(js)]
+        + ["--json", str(js), "--env-kwargs", "controller=classic"]
     )
     assert png.stat().st_size > 10_000 and json.loads(js.read_text()).keys() == traces.keys()
     plan = traces["plan-only"]
-    assert plan["termination"] is None  # plan-only survives 4 N·s to the right (docs/results)
+    assert plan["termination"] is None  # classic plan-only survives 4 N·s to the right
     t0, t1, force = plan["push"]
     assert t1 - t0 == pytest.approx(0.1) and np.hypot(*force) * (t1 - t0) == pytest.approx(4.0)
     steps = [(t, foot) for t, foot, _, _ in plan["landings"] if t < t0 + 0.5]

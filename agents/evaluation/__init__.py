@@ -35,6 +35,7 @@ _EXPORTS = {
     "STEP_ADJUST": "priors",
     "SUITES": "scenarios",
     "Scenario": "scenarios",
+    "agent_config": "runner",
     "agent_interface": "priors",
     "agent_policy": "loading",
     "aggregate": "metrics",

@@ -1,21 +1,27 @@
 """What a checkpoint acts through and on: its control interface and its controller (the prior).
 
 A residual is evaluated through the interface it was trained with (:data:`INTERFACE_FIELDS`:
-``prior``, ``action`` and their scales) and on the controller it was trained on top of
-(:data:`PRIOR_FIELDS`: every controller option away from its default, the step adjustment's
-``enabled`` always), both read from its training config. Beside ``plan-only`` (the registered
-controller) a baseline runs on each other controller the checkpoints act on, named by its
-preset: ``plan-only(step-timing-dcm4)`` (:mod:`lipgym.control.presets`), or by the options it
-sets where it matches no preset.
+``prior``, ``action`` and their scales) and on the controller it was trained on top of, both
+read from its training config: the controller as ``controller`` (its preset, or ``classic``, the
+controller config's own defaults) and, by dotted path (:data:`PRIOR_FIELDS`), each option away
+from that preset. Beside ``plan-only`` (the registered controller,
+:data:`lipgym.control.DEFAULT_PRESET`) a baseline runs on each other controller the
+checkpoints act on, named by its preset: ``plan-only(classic)``,
+``plan-only(step-timing-dcm4)`` (:mod:`lipgym.control.presets`), or by the options it sets
+where it matches no preset.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import json
 from typing import Any
 
+import gymnasium as gym
+
+from agents.evaluation.scenarios import EVAL_ENV
 from agents.evaluation.specs import PLAN_ONLY, AgentSpec
-from lipgym.control import ControllerConfig, preset_name
+from lipgym.control import CLASSIC_PRESET, ControllerConfig, controller_preset, preset_name
 from lipgym.envs import make_config
 
 __all__ = [
@@ -25,6 +31,7 @@ __all__ = [
     "agent_interface",
     "baseline_agents",
     "baseline_name",
+    "controller_of",
     "interface_of",
     "uses_step_adjust",
     "with_shared",
@@ -61,10 +68,13 @@ def _leaf_defaults(cls: type, prefix: str) -> dict[str, Any]:
 
 #: the controller options that are part of a checkpoint's prior (dotted paths into the env
 #: config): the residual was trained on top of the controller with these settings (its gait,
-#: stabilizer gains, step adjustment and step timing, ...; only those away from their defaults
-#: are carried, but the step adjustment's ``enabled`` always)
-_PRIOR_DEFAULTS = _leaf_defaults(ControllerConfig, _CONTROLLER_PREFIX)
-PRIOR_FIELDS = tuple(_PRIOR_DEFAULTS)
+#: stabilizer gains, step adjustment and step timing, recovery stepping, ...); an interface
+#: carries those away from its ``controller`` preset
+PRIOR_FIELDS = tuple(_leaf_defaults(ControllerConfig, _CONTROLLER_PREFIX))
+
+
+def _json(value: Any) -> Any:
+    return json.loads(json.dumps(value))  # tuples as lists: a stored config's form
 
 
 def _at_path(config: dict[str, Any], path: str) -> tuple[bool, Any]:
@@ -77,15 +87,30 @@ def _at_path(config: dict[str, Any], path: str) -> tuple[bool, Any]:
 
 
 def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
-    """The :data:`INTERFACE_FIELDS` and :data:`PRIOR_FIELDS` (by dotted path) of a training env
-    config ({} for none: plan-only as registered)."""
+    """The :data:`INTERFACE_FIELDS`, the ``controller`` preset and the :data:`PRIOR_FIELDS`
+    away from it (by dotted path) of a training env config ({} for none: plan-only, on the
+    evaluation env's controller). A stored controller matching no preset is ``classic`` and
+    its options away from it; a field it lacks reads as the controller config's default."""
     cfg = env_config or {}
     out = {k: cfg[k] for k in INTERFACE_FIELDS if k in cfg}
+    if "controller" not in cfg:
+        return out
+    preset = preset_name(cfg["controller"]) or CLASSIC_PRESET
+    out["controller"] = preset
+    base = _json(dataclasses.asdict(controller_preset(preset)))
     for path in PRIOR_FIELDS:
         found, value = _at_path(cfg, path)
-        if found and (path == STEP_ADJUST or value != _PRIOR_DEFAULTS[path]):
+        _, default = _at_path({"controller": base}, path)
+        if found and _json(value) != default:
             out[path] = value
     return out
+
+
+def controller_of(interface: dict[str, Any]) -> ControllerConfig:
+    """The controller an agent acting through ``interface`` walks on in the evaluation env
+    (:data:`~agents.evaluation.scenarios.EVAL_ENV`: its registered preset unless the interface
+    names one)."""
+    return make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **interface}).controller
 
 
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:
@@ -105,28 +130,20 @@ def with_shared(interface: dict[str, Any], shared: dict[str, Any] | None) -> dic
 
 def uses_step_adjust(interface: dict[str, Any]) -> bool:
     """Whether an agent with this control interface walks with the controller's step adjustment."""
-    return bool(interface.get(STEP_ADJUST, False))
+    return controller_of(interface).step_adjust.enabled
 
 
-def _nested(dotted: dict[str, Any]) -> dict[str, Any]:
-    """``{"a.b.c": v}`` → ``{"a": {"b": {"c": v}}}``."""
-    out: dict[str, Any] = {}
-    for key, value in dotted.items():
-        node = out
-        *parents, leaf = key.split(".")
-        for part in parents:
-            node = node.setdefault(part, {})
-        node[leaf] = value
-    return out
-
-
-def baseline_name(prior: dict[str, Any], preset: str | None) -> str:
-    """``plan-only(<preset>)`` for the controller of the dotted options ``prior`` (its preset
-    ``preset``); where it matches no preset, ``plan-only(<option>=<value>,...)`` with the
-    options of ``prior`` (``controller.`` dropped)."""
+def baseline_name(interface: dict[str, Any], preset: str | None) -> str:
+    """``plan-only(<preset>)`` for the controller of ``interface`` (its preset ``preset``);
+    where it matches no preset, ``plan-only(<option>=<value>,...)`` with the options it sets
+    away from the ``classic`` controller (``controller.`` dropped)."""
     name = preset
     if name is None:
-        name = ",".join(f"{k.removeprefix(_CONTROLLER_PREFIX)}={v}" for k, v in prior.items())
+        name = ",".join(
+            f"{k.removeprefix(_CONTROLLER_PREFIX)}={v}"
+            for k, v in interface.items()
+            if k.startswith(_CONTROLLER_PREFIX)
+        )
     return f"{PLAN_ONLY.name}({name})"
 
 
@@ -136,29 +153,25 @@ def baseline_agents(
     own_controller: bool | None = None,
 ) -> list[AgentSpec]:
     """The baselines to run beside checkpoints acting through ``interfaces`` (each with the
-    ``shared`` env options every agent gets already applied): :data:`PLAN_ONLY`, and if
-    ``own_controller``, plan-only on each distinct controller the checkpoints act on beyond
-    what ``shared`` sets for every agent (their prior, :data:`PRIOR_FIELDS`: e.g. the step
-    adjustment and its timing, a stabilizer gain), on the ``step-adjust`` preset if none does.
-    None: when a checkpoint acts on such a controller."""
+    ``shared`` env options every agent gets already applied): :data:`PLAN_ONLY` (on the
+    evaluation env's controller with ``shared`` on top), and if ``own_controller``, plan-only
+    on each distinct other controller the checkpoints act on (on the ``step-adjust`` preset if
+    none does). None: when a checkpoint acts on another controller."""
     shared = shared or {}
-    priors: list[dict[str, Any]] = []
+    plan = controller_of(shared)
+    others: list[ControllerConfig] = []
     for interface in interfaces:
-        mine = {  # in PRIOR_FIELDS order: one name per controller, however it was spelled
-            k: interface[k]
-            for k in PRIOR_FIELDS
-            if k in interface and interface[k] != shared.get(k, _PRIOR_DEFAULTS[k])
-        }
-        if mine and mine not in priors:
-            priors.append(mine)
+        mine = controller_of(interface)
+        if mine != plan and mine not in others:
+            others.append(mine)
     if own_controller is None:
-        own_controller = bool(priors)
+        own_controller = bool(others)
+    out = [dataclasses.replace(PLAN_ONLY, preset=preset_name(plan))]  # the preset it runs
     if not own_controller:
-        return [PLAN_ONLY]
-    out = [PLAN_ONLY]
-    for prior in priors or [{STEP_ADJUST: True}]:
-        preset = preset_name(make_config(None, **{**shared, **prior}).controller)
-        out.append(
-            AgentSpec(baseline_name(prior, preset), env_config=_nested(prior), preset=preset)
-        )
+        return out
+    for controller in others or [controller_preset("step-adjust")]:
+        env_config = {"controller": _json(dataclasses.asdict(controller))}
+        preset = preset_name(controller)
+        name = baseline_name(interface_of(env_config), preset)
+        out.append(AgentSpec(name, env_config=env_config, preset=preset))
     return out

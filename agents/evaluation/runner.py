@@ -35,22 +35,33 @@ from agents.evaluation.scenarios import (
 )
 from agents.evaluation.specs import AgentSpec, unique_names
 from agents.versions import versions
-from lipgym.envs import make_config
+from lipgym.envs import WalkEnvConfig, make_config
 from lipgym.robots import G1, load_model
 
-__all__ = ["episode_overrides", "evaluate", "mismatches", "write_videos"]
+__all__ = ["agent_config", "episode_overrides", "evaluate", "mismatches", "write_videos"]
 
 _STATE: dict[str, Any] = {}  # set before the workers fork: robot, agents, scenarios, overrides
+
+
+def agent_config(env_id: str, agent: AgentSpec | None) -> WalkEnvConfig:
+    """The env config ``agent`` walks in before a scenario's overrides: ``env_id``'s, the
+    agent's control interface and controller, the user's env kwargs (its gait times the
+    scenario's pushes)."""
+    kwargs = {
+        **(gym.spec(env_id).kwargs or {}),
+        **with_shared(agent_interface(agent), _STATE["env_kwargs"]),
+    }
+    return make_config(None, **kwargs)
 
 
 def episode_overrides(
     scenario: Scenario, level: int | None, index: int, agent: AgentSpec | None = None
 ) -> dict[str, Any]:
     """The agent's control interface, then the user's env kwargs, then the scenario's
-    overrides, then the episode-length cap."""
+    overrides (a push timed in the agent's own gait), then the episode-length cap."""
     out = {
         **with_shared(agent_interface(agent), _STATE["env_kwargs"]),
-        **scenario.episode_overrides(level, index),
+        **scenario.episode_overrides(level, index, agent_config(scenario.env_id, agent)),
     }
     cap = _STATE["max_steps"]
     if cap is not None:
@@ -186,7 +197,7 @@ def mismatches(agent: AgentSpec, scenarios: list[Scenario]) -> list[dict[str, An
         return []
     grouped: dict[tuple, dict[str, Any]] = {}
     for sc in scenarios:
-        own = sc.episode_overrides(0 if sc.levels else None, 0)
+        own = sc.episode_overrides(0 if sc.levels else None, 0, agent_config(sc.env_id, agent))
         exempt = {dotted(k) for k in own}
         if _STATE["max_steps"] is not None:
             exempt.add("max_episode_steps")

@@ -2,15 +2,17 @@
 
 The push benchmark (suite ``push``, scenario ``push``): walking at :data:`PUSH_SPEED` forward,
 one 0.1 s push at the pelvis per episode, its start drawn uniformly over one full stride after
-the start ramp (the stride from the 4th step's lift-off: single and double support, either
-foot) and its direction uniformly on the circle (heading frame; both stratified,
-:func:`push_draws`); the episode ends
-:data:`SURVIVE_AFTER` s after the push start. The draws of episode ``i`` (start, direction, and
-the env seed ``episode_seed(seed, i)``) are the same for every agent and impulse level: paired.
+the start ramp (the stride from the lift-off of :func:`default_push_step`, the 4th step on the
+registered gait: single and double support, either foot) and its direction uniformly on the
+circle (heading frame; both stratified, :func:`push_draws`); the episode ends
+:data:`SURVIVE_AFTER` s after the push start. The draws of episode ``i`` (the phase of the
+stride, the direction, and the env seed ``episode_seed(seed, i)``) are the same for every agent
+and impulse level: paired; each agent is pushed at that phase of its own gait
+(:class:`PushTiming`).
 The impulse levels step by :data:`PUSH_LEVEL_STEP` from it and are extended for each agent until
 its survival is 0 at two consecutive levels (:func:`sweep_done`), up to :data:`PUSH_MAX_IMPULSE`.
 The suite ``push-fixed-phase`` keeps the one-instant sweeps (``push-sagittal``,
-``push-lateral``: 30 % into the 4th single support, fixed levels, two directions each).
+``push-lateral``: 30 % into that step's single support, fixed levels, two directions each).
 """
 
 from __future__ import annotations
@@ -59,6 +61,41 @@ METRICS = (
 
 
 @dataclass(frozen=True)
+class PushTiming:
+    """When a push scenario's push starts, in the gait of the episode's own controller: agents
+    on different gaits are pushed at the same phase of their own steps (paired by phase).
+
+    Attributes:
+        physics_dt: the model's physics step (s); a start lies half of one before a physics
+            step (:func:`_on_grid`).
+        step: the pushed step (1: the first swing), or the first step of the pushed stride (the
+            push benchmark); None: :func:`default_push_step` of the episode's config.
+        phase: the fixed-phase push's start, a fraction of that step's single support.
+    """
+
+    physics_dt: float
+    step: int | None = None
+    phase: float = PUSH_PHASE
+
+    def start(self, cfg: WalkEnvConfig, stride_phase: float | None = None) -> float:
+        """The push start (s, plan time) in the gait of ``cfg``: ``phase`` into the pushed
+        step's single support, or with ``stride_phase`` (the push benchmark's draw, in [0, 1))
+        that fraction of the stride (two steps) from its lift-off."""
+        t0 = _lift_off(cfg, self.step)
+        gait = cfg.controller.gait
+        if stride_phase is None:
+            return _on_grid(t0 + self.phase * gait.single_support, self.physics_dt)
+        return _on_grid(t0 + 2.0 * gait.step_duration * stride_phase, self.physics_dt)
+
+    def overrides(self, cfg: WalkEnvConfig, stride_phase: float | None = None) -> dict[str, Any]:
+        """The env overrides of one push in the gait of ``cfg``: its start, and the episode's end
+        :data:`SURVIVE_AFTER` s later."""
+        t = self.start(cfg, stride_phase)
+        steps = math.ceil(round((t + SURVIVE_AFTER) / cfg.control_dt, 6))
+        return {"push_interval_range": (t, t), "max_episode_steps": steps}
+
+
+@dataclass(frozen=True)
 class Scenario:
     """One evaluation scenario.
 
@@ -69,10 +106,11 @@ class Scenario:
         levels: push impulses (N·s) swept, each with ``episodes`` episodes; None: no sweep.
         directions: ``(label, angle)`` push directions; episode ``i`` uses ``i mod len``.
         optional: an env error for it (NotImplementedError/ValueError) skips it, not the run.
-        draws: the push benchmark's episodes, ``(push start (s, plan time), direction (rad,
-            heading frame), episode steps)`` of episode ``i``; its levels are swept for each
-            agent until :func:`sweep_done`. None: pushes (if any) as ``overrides`` and
-            ``directions`` say.
+        draws: the push benchmark's episodes, ``(push start (fraction of the pushed stride, in
+            [0, 1)), direction (rad, heading frame))`` of episode ``i``; its levels are swept
+            for each agent until :func:`sweep_done`. None: pushes (if any) as ``overrides``,
+            ``timing`` and ``directions`` say.
+        timing: when the push starts, in each agent's own gait (None: no timed push).
     """
 
     name: str
@@ -81,18 +119,28 @@ class Scenario:
     levels: tuple[float, ...] | None = None
     directions: tuple[tuple[str, float], ...] | None = None
     optional: bool = False
-    draws: tuple[tuple[float, float, int], ...] | None = None
+    draws: tuple[tuple[float, float], ...] | None = None
+    timing: PushTiming | None = None
 
-    def episode_overrides(self, level: int | None, index: int) -> dict[str, Any]:
-        """The overrides of one episode: the scenario's plus its push impulse, direction (and,
-        in the push benchmark, start and length)."""
+    def episode_overrides(
+        self, level: int | None, index: int, cfg: WalkEnvConfig | None = None
+    ) -> dict[str, Any]:
+        """The overrides of one episode in the env config ``cfg`` (the agent's, before the
+        scenario's: its gait times the push): the scenario's, the push start and the episode
+        length, the push impulse and direction."""
         out = dict(self.overrides)
+        if self.timing is not None:
+            if cfg is None:
+                raise ValueError(
+                    f"scenario {self.name!r} times its push in the agent's gait: pass its cfg"
+                )
+            phase = None if self.draws is None else self.draws[index % len(self.draws)][0]
+            out.update(self.timing.overrides(cfg, phase))
         if self.levels is None or level is None:
             return out
         j = self.levels[level]
         if self.draws is not None:
-            t, angle, steps = self.draws[index % len(self.draws)]
-            out.update(push_interval_range=(t, t), max_episode_steps=steps)
+            _, angle = self.draws[index % len(self.draws)]
         else:
             _, angle = self.directions[index % len(self.directions)]
         out.update(push_impulse_range=(j, j), push_angle_range=(angle, angle))
@@ -118,12 +166,19 @@ def default_push_step(cfg: WalkEnvConfig) -> int:
 
 
 def _lift_off(cfg: WalkEnvConfig, push_step: int | None) -> float:
-    """Lift-off (plan time, s) of step ``push_step`` (1: the first swing; None: the default)."""
+    """Lift-off (plan time, s) of step ``push_step`` (1: the first swing; None: the default);
+    :class:`ValueError` where a push from it would see the env's second push in its episode."""
     if push_step is None:
         push_step = default_push_step(cfg)
     if isinstance(push_step, bool) or not isinstance(push_step, int) or push_step < 1:
         raise ValueError(f"push_step must be an integer >= 1 (1: the first swing), got {push_step}")
-    return cfg.controller.gait.lift_off(push_step)
+    t0 = cfg.controller.gait.lift_off(push_step)
+    if t0 <= SURVIVE_AFTER - 0.1:  # the env pushes again one push interval after the first
+        raise ValueError(
+            f"push_step {push_step} lifts off at {t0:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} "
+            "s: a second push would fall inside the episode; push a later step"
+        )
+    return t0
 
 
 def _on_grid(t: float, physics_dt: float) -> float:
@@ -133,47 +188,31 @@ def _on_grid(t: float, physics_dt: float) -> float:
 
 
 def push_time(cfg: WalkEnvConfig, physics_dt: float, push_step: int | None = None) -> float:
-    """Start (plan time, s) of the fixed-phase push: ``PUSH_PHASE`` into step ``push_step``'s
-    single support, on the physics grid (:func:`_on_grid`)."""
-    t = _lift_off(cfg, push_step) + PUSH_PHASE * cfg.controller.gait.single_support
-    return _on_grid(t, physics_dt)
+    """Start (plan time, s) of the fixed-phase push in the gait of ``cfg``: ``PUSH_PHASE`` into
+    step ``push_step``'s single support, on the physics grid (:func:`_on_grid`)."""
+    return PushTiming(physics_dt, push_step).start(cfg)
 
 
-def push_draws(
-    cfg: WalkEnvConfig,
-    physics_dt: float,
-    episodes: int,
-    seed: int,
-    push_step: int | None = None,
-) -> tuple[tuple[float, float, int], ...]:
-    """The push benchmark's draws: for episode ``i``, ``(start, direction, steps)``.
+def push_draws(episodes: int, seed: int) -> tuple[tuple[float, float], ...]:
+    """The push benchmark's draws: for episode ``i``, ``(stride phase, direction)``.
 
-    The start is uniform over the stride from step ``push_step``'s lift-off (s, on the physics
-    grid), the direction uniform on the circle (rad, heading frame, in [−π, π)), the length
-    ends :data:`SURVIVE_AFTER` after the start (env steps). Both are stratified, so that few
-    episodes still cover the stride and every direction evenly: episode ``i`` pushes in the 90°
-    sector ``i mod 4`` (forward, left, backward, right: uniform inside it), and the starts fall
-    one in each of ``episodes`` equal parts of the stride, in an order shuffled independently
-    of the sectors. From ``SeedSequence([seed, 1])``: the same for every agent and level.
+    The phase is uniform in [0, 1): the push starts that fraction of the stride (two steps)
+    after the pushed stride's lift-off, in each agent's own gait (:class:`PushTiming`); the
+    direction is uniform on the circle (rad, heading frame, in [−π, π)). Both are stratified, so
+    that few episodes still cover the stride and every direction evenly: episode ``i`` pushes in
+    the 90° sector ``i mod 4`` (forward, left, backward, right: uniform inside it), and the
+    phases fall one in each of ``episodes`` equal parts of the stride, in an order shuffled
+    independently of the sectors. From ``SeedSequence([seed, 1])``: the same for every agent
+    and level.
     """
-    t0 = _lift_off(cfg, push_step)
-    stride = 2.0 * cfg.controller.gait.step_duration
-    if t0 <= SURVIVE_AFTER - 0.1:  # the env pushes again one push interval after the first
-        raise ValueError(
-            f"push_step {push_step} lifts off at {t0:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} "
-            "s: a second push would fall inside the episode; push a later step"
-        )
     rng = np.random.default_rng(np.random.SeedSequence([int(seed), 1]))
     part = rng.permutation(episodes)  # which part of the stride each episode's start is in
     phase = (part + rng.uniform(size=episodes)) / episodes
     offset = rng.uniform(-math.pi / 4, math.pi / 4, size=episodes)
     out = []
     for i in range(episodes):
-        t = _on_grid(t0 + stride * float(phase[i]), physics_dt)
         a = (i % 4) * math.pi / 2 + float(offset[i])  # sectors at 0, π/2, π, 3π/2
-        angle = math.atan2(math.sin(a), math.cos(a))
-        steps = math.ceil(round((t + SURVIVE_AFTER) / cfg.control_dt, 6))
-        out.append((t, angle, steps))
+        out.append((float(phase[i]), math.atan2(math.sin(a), math.cos(a))))
     return tuple(out)
 
 
@@ -197,7 +236,8 @@ def build_suite(
     """The scenarios of ``suite`` (or of every suite of :data:`ALL_SUITES` for ``"all"``).
 
     Args:
-        base: the evaluation's env config before scenario overrides (sets the push timing).
+        base: the evaluation's env config before scenario overrides: the push timing is
+            checked on its gait (each agent's own gait times its pushes, :class:`PushTiming`).
         torso_mass: nominal torso mass (kg): the mismatch adds 20 % of it.
         friction: nominal floor friction, the pinned value in the other mismatch scenarios.
         physics_dt: the model's physics step (s).
@@ -229,6 +269,7 @@ def build_suite(
             Scenario(f"speed-{v:g}", overrides={"vx_range": (v, v), **straight}) for v in SPEEDS
         ]
     pushed = {"vx_range": (push_speed, push_speed), **straight, "push": True}
+    timing = PushTiming(physics_dt, push_step)
     if suite == "push":
         if not (math.isfinite(push_level_step) and 0.1 <= push_level_step <= 20.0):
             raise ValueError(f"push_level_step must be in [0.1, 20] N·s, got {push_level_step}")
@@ -240,19 +281,13 @@ def build_suite(
             raise ValueError(f"push_episodes must be an integer >= 1, got {push_episodes}")
         n = math.floor(round(PUSH_MAX_IMPULSE / push_level_step, 6))
         levels = tuple(round(push_level_step * (k + 1), 6) for k in range(n))
-        draws = push_draws(base, physics_dt, push_episodes, seed, push_step)
-        return [Scenario("push", overrides=pushed, levels=levels, draws=draws)]
+        timing.start(base, 0.0)  # a bad push_step fails here, not in an episode
+        draws = push_draws(push_episodes, seed)
+        return [Scenario("push", overrides=pushed, levels=levels, draws=draws, timing=timing)]
     if suite == "push-fixed-phase":
-        t = push_time(base, physics_dt, push_step)
-        steps = math.ceil(round((t + SURVIVE_AFTER) / base.control_dt, 6))
-        if not t + SURVIVE_AFTER < 2 * t + 0.1:  # the env pushes again push_interval after
-            raise ValueError(
-                f"push_step {push_step} pushes at {t:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} s: "
-                "a second push would fall inside the episode; push a later step"
-            )
-        common = {**pushed, "push_interval_range": (t, t), "max_episode_steps": steps}
+        timing.start(base)
         return [
-            Scenario(name, overrides=common, levels=PUSH_LEVELS, directions=dirs)
+            Scenario(name, overrides=pushed, levels=PUSH_LEVELS, directions=dirs, timing=timing)
             for name, dirs in PUSH_DIRECTIONS.items()
         ]
     if suite == "mismatch":

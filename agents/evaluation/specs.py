@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from agents.plan_only import PlanOnlyAgent
+from lipgym.control import DEFAULT_PRESET
 
 __all__ = ["PLAN_ONLY", "AgentSpec", "unique_names"]
 
@@ -44,8 +45,9 @@ class AgentSpec:
         return {k: v for k, v in dataclasses.asdict(self).items() if k != "env_config"}
 
 
-#: the registered controller with the zero residual: the benchmark's baseline
-PLAN_ONLY = AgentSpec(PlanOnlyAgent.name, preset="registered")
+#: the registered controller (:data:`lipgym.control.DEFAULT_PRESET`) with the zero residual:
+#: the benchmark's baseline
+PLAN_ONLY = AgentSpec(PlanOnlyAgent.name, preset=DEFAULT_PRESET)
 
 
 def unique_names(agents: list[AgentSpec]) -> list[AgentSpec]:

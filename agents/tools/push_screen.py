@@ -48,7 +48,7 @@ __all__ = ["format_screen", "screen"]
 _WORKER: dict[str, Any] = {}
 
 
-def _scenario(env_kwargs: dict[str, Any], name: str, push_step: int, robot):
+def _scenario(env_kwargs: dict[str, Any], name: str, push_step: int | None, robot):
     base = make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **env_kwargs})
     return push_scenario(name, base, robot, push_step)
 
@@ -62,9 +62,11 @@ def _episode(job: tuple[AgentSpec, dict[str, Any], str, int, float, int, int]) -
     robot = _WORKER["robot"]
     scenario = _scenario(env_kwargs, name, push_step, robot)
     _, angle = scenario.directions[index % len(scenario.directions)]
+    interface = with_shared(agent_interface(agent), env_kwargs)
+    own = make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **interface})
     overrides = {
-        **with_shared(agent_interface(agent), env_kwargs),
-        **scenario.overrides,
+        **interface,
+        **scenario.episode_overrides(None, index, own),  # the push timed in the agent's gait
         "push_impulse_range": (impulse, impulse),
         "push_angle_range": (angle, angle),
     }
@@ -78,7 +80,7 @@ def screen(
     levels: tuple[float, ...] = (15.0, 20.0),
     episodes: int = 8,
     seed: int = 0,
-    push_step: int = PUSH_STEP,
+    push_step: int | None = None,
     workers: int = 1,
     env_kwargs: dict[str, Any] | None = None,
     plan_only: bool = True,
@@ -159,7 +161,13 @@ def main(argv: list[str] | None = None) -> list[dict[str, Any]]:
         help="per level, directions alternating",
     )
     p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--push-step", type=int, default=PUSH_STEP, help="the pushed step (1 = first)")
+    p.add_argument(
+        "--push-step",
+        type=int,
+        default=None,
+        help=f"the pushed step (1 = first; default: the first from {PUSH_STEP} that leaves one "
+        "push per episode)",
+    )
     p.add_argument("--workers", type=bounded_int(1, 256, "worker processes"), default=1)
     p.add_argument("--no-plan-only", action="store_true", help="no baselines")
     add_trust_pickle(p)

@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.cli import add_trust_pickle
+from agents.cli import add_trust_pickle, env_kwargs_from_args
 from agents.evaluation import (
     EVAL_ENV,
     AgentSpec,
@@ -34,6 +34,7 @@ from agents.evaluation import (
     run_episode,
     unique_names,
 )
+from agents.evaluation.priors import with_shared
 from agents.evaluation.scenarios import PUSH_DIRECTIONS, push_scenario
 from lipgym.envs import make_config
 
@@ -51,15 +52,18 @@ DIRECTIONS = {
 }
 
 
-def _scenario_overrides(direction: str, impulse: float, robot) -> dict[str, Any]:
+def _scenario_overrides(
+    direction: str, impulse: float, robot, interface: dict[str, Any]
+) -> dict[str, Any]:
     if direction not in DIRECTIONS:
         raise ValueError(f"direction must be one of {sorted(DIRECTIONS)}, got {direction!r}")
     if not (math.isfinite(impulse) and 0.0 <= impulse <= 100.0):
         raise ValueError(f"impulse must be in [0, 100] N·s, got {impulse}")
     name, angle = DIRECTIONS[direction]
-    scenario = push_scenario(name, make_config(None, **_registered_kwargs()), robot)
+    own = make_config(None, **{**_registered_kwargs(), **interface})  # its gait times the push
+    scenario = push_scenario(name, own, robot)
     return {
-        **scenario.overrides,
+        **scenario.episode_overrides(None, 0, own),
         "push_impulse_range": (impulse, impulse),
         "push_angle_range": (angle, angle),
     }
@@ -78,8 +82,10 @@ def trace_push(
     episode: int = 0,
     seed: int = 0,
     robot=None,
+    env_kwargs: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
-    """Run the push episode for ``agent`` and record it.
+    """Run the push episode for ``agent`` (with the env options ``env_kwargs`` every agent
+    gets on top of its own interface, as ``evaluate.py --env-kwargs``) and record it.
 
     Returns a dict of lists: ``t`` (s, plan time), ``com`` and ``dcm`` (m, world, (n, 2)),
     ``dcm_error`` (m, heading frame: along the push direction and across it, (n, 2)),
@@ -91,7 +97,8 @@ def trace_push(
     from lipgym.robots import G1, load_model
 
     robot = load_model(G1) if robot is None else robot
-    overrides = {**agent_interface(agent), **_scenario_overrides(direction, impulse, robot)}
+    interface = with_shared(agent_interface(agent), env_kwargs)
+    overrides = {**interface, **_scenario_overrides(direction, impulse, robot, interface)}
     push_angle = DIRECTIONS[direction][1]
     keys = ("t", "com", "dcm", "dcm_error", "landings", "action")
     out: dict[str, Any] = {k: [] for k in keys}
@@ -208,16 +215,27 @@ def main(argv: list[str] | None = None) -> dict[str, dict[str, Any]]:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="push_trace.png")
     p.add_argument("--json", default=None, help="write the traces here")
+    p.add_argument(
+        "--env-kwargs",
+        nargs="*",
+        default=None,
+        help="env options for every agent (key=value, e.g. controller=classic)",
+    )
     add_trust_pickle(p)
     args = p.parse_args(argv)
+    env_kwargs = env_kwargs_from_args(p, args.env_kwargs, _registered_kwargs())
     from lipgym.robots import G1, load_model
 
     robot = load_model(G1)
     clear_cache()
-    loaded, interfaces = load_checkpoints(args.checkpoints, robot, trust_pickle=args.trust_pickle)
-    agents = unique_names(baseline_agents(interfaces) + loaded)
+    loaded, interfaces = load_checkpoints(
+        args.checkpoints, robot, env_kwargs, trust_pickle=args.trust_pickle
+    )
+    agents = unique_names(baseline_agents(interfaces, env_kwargs) + loaded)
     traces = {
-        a.name: trace_push(a, args.direction, args.impulse, args.episode, args.seed, robot)
+        a.name: trace_push(
+            a, args.direction, args.impulse, args.episode, args.seed, robot, env_kwargs
+        )
         for a in agents
     }
     for name, tr in traces.items():

@@ -4,6 +4,7 @@ from lipgym.control.controller import AnalyticalController, ControllerConfig, Co
 from lipgym.control.feedforward import StaticFeedforward
 from lipgym.control.ik import IKConfig, IKResult, WholeBodyIK
 from lipgym.control.presets import (
+    CLASSIC_PRESET,
     CONTROLLER_PRESETS,
     DEFAULT_PRESET,
     controller_preset,
@@ -15,6 +16,7 @@ from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOu
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
 
 __all__ = [
+    "CLASSIC_PRESET",
     "CONTROLLER_PRESETS",
     "DEFAULT_PRESET",
     "UNLOADED_FZ",

@@ -3,12 +3,16 @@
 ``gym.make("lipgym/G1Walk-v0", controller="step-timing-dcm4")`` (or ``--env-kwargs
 controller=step-timing-dcm4`` on the command line) gives that controller; dotted options such as
 ``controller.stabilizer.dcm_gain=5.0`` apply on top of the preset. Every preset has its own
-registered env ids (:data:`lipgym.envs.ENV_IDS`).
+registered env ids (:data:`lipgym.envs.ENV_IDS`); ``lipgym/G1Walk-v0`` and
+``lipgym/G1WalkPush-v0`` walk on :data:`DEFAULT_PRESET` (``quick-recovery``, the benchmark's
+plan-only). :class:`ControllerConfig`'s own defaults are the ``classic`` preset: a stored config
+without a field the controller has since gained reads as the controller it was written for.
 
 =====================  ==================================================================
 preset                 the controller
 =====================  ==================================================================
-``registered``         as registered: no step adjustment, DCM feedback gain 3
+``classic``            fixed footsteps and timing (0.8 s steps), DCM feedback gain 3: the
+                       dataclass defaults, registered before ``quick-recovery``
 ``step-adjust``        the online capture-point step adjustment on
                        (``step_adjust.enabled``)
 ``step-timing``        ``step-adjust`` plus step timing along the heading (a step beyond its
@@ -19,8 +23,9 @@ preset                 the controller
                        footsteps and their timing chosen every tick from the measured DCM),
                        DCM feedback gain 4; no step adjustment
 ``quick-recovery``     ``recovery`` on a quicker gait: 0.45 s single support, 0.04 s double
-                       support (0.49 s steps, registered 0.8 s), re-timed single supports
-                       down to 0.25 s: the next step always comes soon
+                       support (0.49 s steps, ``classic`` 0.8 s), re-timed single supports
+                       down to 0.25 s: the next step always comes soon. Registered
+                       (:data:`DEFAULT_PRESET`)
 =====================  ==================================================================
 """
 
@@ -36,16 +41,25 @@ from lipgym.control.step_adjust import StepAdjustConfig
 from lipgym.errors import ConfigError
 from lipgym.gait import GaitConfig
 
-__all__ = ["CONTROLLER_PRESETS", "DEFAULT_PRESET", "controller_preset", "preset_name"]
+__all__ = [
+    "CLASSIC_PRESET",
+    "CONTROLLER_PRESETS",
+    "DEFAULT_PRESET",
+    "controller_preset",
+    "preset_name",
+]
 
-DEFAULT_PRESET = "registered"
+#: the preset of the registered env ids (``lipgym/G1Walk-v0``): the benchmark's plan-only
+DEFAULT_PRESET = "quick-recovery"
+#: the preset that is :class:`ControllerConfig`'s own defaults (a stored config's base)
+CLASSIC_PRESET = "classic"
 
 _STEP_ADJUST = StepAdjustConfig(enabled=True)
 _STEP_TIMING = dataclasses.replace(_STEP_ADJUST, step_timing=True, timing_lateral=False)
 
 #: preset name → the controller's config (see the module docstring's table)
 CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
-    DEFAULT_PRESET: ControllerConfig(),
+    CLASSIC_PRESET: ControllerConfig(),
     "step-adjust": ControllerConfig(step_adjust=_STEP_ADJUST),
     "step-timing": ControllerConfig(step_adjust=_STEP_TIMING),
     "step-timing-dcm4": ControllerConfig(

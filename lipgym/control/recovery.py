@@ -36,8 +36,9 @@ keep their nominal increments, and the next rolling-horizon extension places the
 command again: the walk returns to the command within two steps.
 
 Two steps of lookahead matter because the DCM diverges by ``e^{ω T}`` per step (≈ 25× for the
-default 0.8 s step): an error left after the first recovery step asks 25× as much of the
-second, so the first step's place and time are chosen knowing what the second can still do.
+classic 0.8 s step, ≈ 7× for the registered 0.49 s one): an error left after the first recovery
+step asks that much more of the second, so the first step's place and time are chosen knowing
+what the second can still do.
 """
 
 from __future__ import annotations

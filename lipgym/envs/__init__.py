@@ -2,14 +2,15 @@
 
 Registered ids (``import lipgym`` registers them):
 
-- ``lipgym/G1Walk-v0``: flat ground, a velocity command per episode, 50 Hz, 1000 steps.
+- ``lipgym/G1Walk-v0``: flat ground, a velocity command per episode, 50 Hz, 1000 steps, on the
+  controller preset :data:`lipgym.control.DEFAULT_PRESET` (``quick-recovery``).
 - ``lipgym/G1WalkPush-v0``: the same with random pushes, domain randomization (friction, link
   masses, torso mass, PD gains), one-tick actuator latency and observation noise.
-- the same two on each controller preset (:mod:`lipgym.control.presets`):
-  ``lipgym/G1WalkStepAdjust-v0``, ``lipgym/G1WalkStepTiming-v0``,
-  ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0``,
-  ``lipgym/G1WalkQuickRecovery-v0`` and their ``G1WalkPush...`` twins
-  (:data:`PRESET_ENV_IDS`).
+- the same two on each other controller preset (:mod:`lipgym.control.presets`):
+  ``lipgym/G1WalkClassic-v0`` (the controller registered before ``quick-recovery``: 0.8 s steps,
+  fixed footsteps), ``lipgym/G1WalkStepAdjust-v0``, ``lipgym/G1WalkStepTiming-v0``,
+  ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0`` and their
+  ``G1WalkPush...`` twins (:data:`PRESET_ENV_IDS`).
 
 ``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
 ``max_episode_steps``, which Gymnasium itself takes for a ``TimeLimit`` wrapper (it truncates
@@ -43,13 +44,13 @@ __all__ = [
 
 PUSH_PERTURBATION = PerturbationConfig(push=True, randomize=True, latency=True)
 
-#: the id suffix of each non-default controller preset: ``lipgym/G1Walk<suffix>-v0``
+#: the id suffix of each controller preset but the default: ``lipgym/G1Walk<suffix>-v0``
 _PRESET_SUFFIX = {
+    "classic": "Classic",
     "step-adjust": "StepAdjust",
     "step-timing": "StepTiming",
     "step-timing-dcm4": "StepTimingDCM4",
     "recovery": "Recovery",
-    "quick-recovery": "QuickRecovery",
 }
 
 #: env id → (controller preset, pushes and randomization on)
@@ -81,6 +82,5 @@ def register_envs() -> None:
         kwargs: dict = {}
         if push:
             kwargs.update(perturbation=PUSH_PERTURBATION, obs_noise=1.0)
-        if preset != DEFAULT_PRESET:
-            kwargs["controller"] = preset
-        gym.register(id=env_id, entry_point="lipgym.envs.walk_env:G1WalkEnv", kwargs=kwargs or None)
+        kwargs["controller"] = preset
+        gym.register(id=env_id, entry_point="lipgym.envs.walk_env:G1WalkEnv", kwargs=kwargs)

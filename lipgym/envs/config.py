@@ -13,7 +13,7 @@ import numbers
 from dataclasses import dataclass, field
 from typing import Any
 
-from lipgym.control import ControllerConfig, controller_preset
+from lipgym.control import DEFAULT_PRESET, ControllerConfig, controller_preset
 from lipgym.envs.command import COMMAND_LIMITS
 from lipgym.errors import ConfigError
 
@@ -172,8 +172,10 @@ class WalkEnvConfig:
         reward: reward weights.
         perturbation: pushes and randomization.
         controller: the analytical controller (prior, observation and reward reference), or
-            the name of a preset (:data:`lipgym.control.CONTROLLER_PRESETS`: ``"registered"``,
-            ``"step-adjust"``, ``"step-timing"``, ``"step-timing-dcm4"``), replaced by its config.
+            the name of a preset (:data:`lipgym.control.CONTROLLER_PRESETS`: ``"classic"``,
+            ``"quick-recovery"``, ``"step-timing-dcm4"``, ...), replaced by its config.
+            Default: the registered preset (:data:`lipgym.control.DEFAULT_PRESET`,
+            ``"quick-recovery"``); :class:`ControllerConfig`'s own defaults are ``"classic"``.
     """
 
     prior: str = "plan"
@@ -194,7 +196,7 @@ class WalkEnvConfig:
     init_noise: float = 0.01
     reward: RewardWeights = field(default_factory=RewardWeights)
     perturbation: PerturbationConfig = field(default_factory=PerturbationConfig)
-    controller: ControllerConfig = field(default_factory=ControllerConfig)
+    controller: ControllerConfig = field(default_factory=lambda: controller_preset(DEFAULT_PRESET))
 
     def __post_init__(self) -> None:
         if isinstance(self.controller, str):  # a preset's name
