@@ -92,6 +92,9 @@ push-benchmark: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --push-speed 0 --workers $(NPROC) \
 		--env-kwargs controller=quick-recovery \
 		--json docs/results/push_benchmark_quick_recovery_standing.json
+	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --workers $(NPROC) \
+		--env-kwargs controller.recovery.stop_and_stand=true \
+		--json docs/results/push_benchmark_stop_and_stand.json
 
 # the learning curves of the kept checkpoints (each beside plan-only on its evaluation episodes)
 curves: $(STAMP)

@@ -329,8 +329,8 @@ def simulate_walk(
             else []
         )
         res.series["recovery"] = np.array(
-            [[d.t, *d.shifts.ravel(), *d.sooner] for d in ctl.recovery.decisions]
-        ).reshape(-1, 7)
+            [[d.t, *d.shifts.ravel(), *d.sooner, float(d.stop)] for d in ctl.recovery.decisions]
+        ).reshape(-1, 8)
     return res
 
 
@@ -365,6 +365,12 @@ def main(argv: list[str] | None = None) -> dict:
         default=DEFAULT_PRESET,
         help=f"controller preset (default: {DEFAULT_PRESET}, the registered one)",
     )
+    p.add_argument(
+        "--stop-and-stand",
+        action="store_true",
+        help="recovery stepping may end the walk where a stop beats walking on "
+        "(controller.recovery.stop_and_stand)",
+    )
     p.add_argument("--no-step-adjust", action="store_true", help="disable step adjustment")
     p.add_argument("--step-adjust", action="store_true", help="enable step adjustment")
     p.add_argument("--json", help="write the metrics to this JSON file")
@@ -374,6 +380,9 @@ def main(argv: list[str] | None = None) -> dict:
     step_adjust = False if args.no_step_adjust else (True if args.step_adjust else None)
     try:
         config = controller_preset(args.preset)
+        if args.stop_and_stand:
+            stop = dataclasses.replace(config.recovery, stop_and_stand=True)
+            config = dataclasses.replace(config, recovery=stop)
         push_time = args.push_time
         if args.push_phase is not None:
             push_time = push_phase_time(config, args.push_phase, args.push_step)

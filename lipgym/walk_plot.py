@@ -45,7 +45,7 @@ def plot_walk(result: WalkResult, path: str) -> None:
     t = s["t"]
     push = s.get("push", np.array([]))
     downs = _touchdowns(t, s["contact"]) if "contact" in s and len(t) else []
-    decisions = s.get("recovery", np.zeros((0, 7)))
+    decisions = s.get("recovery", np.zeros((0, 8)))
     fig = plt.figure(figsize=(12, 11), constrained_layout=True)
     gs = fig.add_gridspec(4, 2, height_ratios=(1, 1, 1, 1.4))
 
@@ -86,6 +86,15 @@ def plot_walk(result: WalkResult, path: str) -> None:
                     ms=8,
                     label="recovery re-plan",
                 )
+                stops = decisions[decisions[:, 7] > 0.5, 0]
+                if len(stops):
+                    ax.plot(
+                        stops[:1],
+                        np.interp(stops[:1], t, s["dcm"][:, axis]),
+                        "kX",
+                        ms=9,
+                        label="recovery stop (stand)",
+                    )
             ax.set_ylabel(f"DCM {name} (m)")
             mark(ax)
             if col == 0:

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import bisect
+import dataclasses
 import itertools
 import math
 
@@ -20,7 +21,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from lipgym.control import RecoveryConfig, RecoveryStepper, controller_preset
-from lipgym.control.recovery import min_norm_box, transfer_value
+from lipgym.control.step_basis import min_norm_box, transfer_value
 from lipgym.errors import ConfigError
 from lipgym.gait import Command, GaitConfig, GaitPlanner
 from lipgym.lip import BoundedCoM, basis_step
@@ -189,19 +190,16 @@ def test_an_unpushed_walk_changes_nothing(robot):
     assert len(res.series["recovery"]) == 0
 
 
+def _pushed(impulse: float, direction: str, push_time: float, **kwargs) -> WalkScenario:
+    """A walk at 0.25 m/s for 8 s (``kwargs`` override) with one push at walking time
+    ``push_time`` (s)."""
+    settings = {"speed": 0.25, "duration": 8.0, "stand": 1.0, **kwargs}
+    return WalkScenario(push_impulse=impulse, push_dir=direction, push_time=push_time, **settings)
+
+
 def test_a_pushed_walk_replans_and_walks_on(robot):
     cfg = controller_preset("recovery")
-    t = push_phase_time(cfg, 0.3)
-    scenario = WalkScenario(
-        speed=0.25,
-        duration=8.0,
-        stand=1.0,
-        push_impulse=8.0,
-        push_dir="180",
-        push_time=t,
-        record=True,
-    )
-    res = simulate_walk(scenario, robot, cfg)
+    res = simulate_walk(_pushed(8.0, "180", push_phase_time(cfg, 0.3), record=True), robot, cfg)
     assert res.push_delivered_Ns == pytest.approx(8.0)
     assert len(res.series["recovery"]) > 0
     assert not res.fell
@@ -212,13 +210,37 @@ def test_quicker_steps_catch_a_push_the_registered_gait_falls_on(robot):
     # (quick-recovery) the next landing comes soon enough to catch it and walk on
     for preset, falls in (("recovery", True), ("quick-recovery", False)):
         cfg = controller_preset(preset)
-        scenario = WalkScenario(
-            speed=0.25,
-            duration=8.0,
-            stand=1.0,
-            push_impulse=16.0,
-            push_dir="180",
-            push_time=push_phase_time(cfg, 0.3),
-        )
-        res = simulate_walk(scenario, robot, cfg)
+        res = simulate_walk(_pushed(16.0, "180", push_phase_time(cfg, 0.3)), robot, cfg)
         assert res.fell is falls, preset
+
+
+def test_a_stop_ends_the_walk_where_it_beats_walking_on(robot):
+    # 14 N·s backward-left, 70 % into the stride from step 5's lift-off: with stop_and_stand
+    # the recovery ends the walk (the swinging foot lands, the other beside it) before the
+    # commanded stop at 6 s, and the robot stands
+    base = controller_preset("quick-recovery")
+    cfg = dataclasses.replace(
+        base, recovery=dataclasses.replace(base.recovery, stop_and_stand=True)
+    )
+    scenario = _pushed(14.0, "135", push_phase_time(cfg, 0.7, 5), duration=6.0, record=True)
+    res = simulate_walk(scenario, robot, cfg)
+    assert not res.fell
+    decisions = res.series["recovery"]
+    stops = decisions[decisions[:, 7] > 0.5, 0]
+    assert len(stops) and scenario.push_time < stops[0] < scenario.duration
+    # off (the preset's default) a stop is never chosen, and walking on covers more ground
+    plain = simulate_walk(scenario, robot, base)
+    assert not (plain.series["recovery"][:, 7] > 0.5).any()
+    assert res.metrics()["distance_m"] < plain.metrics()["distance_m"]
+    # during the commanded stop it keeps choosing the last two landings (16 N·s backward, 90 %
+    # into the stride: the stop comes while the DCM is still off)
+    late = _pushed(16.0, "180", push_phase_time(cfg, 0.9, 5), duration=6.0, record=True)
+    res = simulate_walk(late, robot, cfg)
+    decisions = res.series["recovery"]
+    during = decisions[decisions[:, 0] >= late.duration]
+    assert not res.fell and len(during) >= 2 and (during[:, 7] > 0.5).all()
+
+
+def test_stop_settings_are_checked():
+    with pytest.raises(ConfigError, match=r"recovery\.stop_cost"):
+        RecoveryConfig(stop_cost=-1.0)

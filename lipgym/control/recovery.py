@@ -27,13 +27,21 @@ everything from landing ``f + 1`` on), per axis of the heading frame of the foot
 past. For each timing on a grid, the smallest weighted shifts within the bounds (kinematic reach
 of each step relative to the foot before it, no foot crossing, the swinging foot's reachable
 distance in the time left, the ankle band) solve it — a quadratic program with one equality and
-box bounds, solved exactly by clipping (:func:`min_norm_box`); what the bounds cannot cover is
-the residual. The timing with the least ``residual_weight·r² + Σ u² + timing_weight·Δ²`` wins;
+box bounds, solved exactly by clipping; what the bounds cannot cover is the residual
+(:func:`~lipgym.control.step_basis.min_norm_box`). The timing with the least
+``residual_weight·r² + Σ u² + timing_weight·Δ²`` wins;
 the nominal timing is kept while it leaves no residual. The plan is then rebuilt from the
 measured state (:meth:`GaitPlanner.replan`: eq. 16–18), so the reference the stabilizer and the
 reward see is the bounded solution through the chosen footsteps. The footsteps after ``f + 1``
 keep their nominal increments, and the next rolling-horizon extension places them from the
 command again: the walk returns to the command within two steps.
+
+Stop and stand (``stop_and_stand``, off by default). Where walking on leaves eq. 16 unmet by
+more than ``stop_residual``, the same solve is run for a stop: ``f + 1`` lands beside ``f`` and
+the ZMP then moves to between the two feet over ``stop_duration`` (the planner's own stop, no
+commanded footstep after it), so ``f + 1``'s shift moves the last ZMP level by half as much.
+The cheaper of the two (a stop costs ``stop_cost`` more) is taken; once stopped, the recovery
+keeps choosing the last two landings the same way, and the robot stands.
 
 Two steps of lookahead matter because the DCM diverges by ``e^{ω T}`` per step (≈ 25× for the
 classic 0.8 s step, ≈ 7× for the registered 0.49 s one): an error left after the first recovery
@@ -46,16 +54,16 @@ from __future__ import annotations
 import bisect
 import math
 from dataclasses import dataclass
-from functools import lru_cache
 
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.control.step_basis import min_norm_box, transfer_value
 from lipgym.errors import ConfigError, check_fields
 from lipgym.gait import GaitConfig, GaitPlanner
-from lipgym.lip import BoundedCoM, PiecewisePolynomial
+from lipgym.gait.footsteps import place
 
-__all__ = ["RecoveryConfig", "RecoveryStepper", "min_norm_box", "transfer_value"]
+__all__ = ["RecoveryConfig", "RecoveryDecision", "RecoveryStepper"]
 
 
 @dataclass(frozen=True)
@@ -83,6 +91,12 @@ class RecoveryConfig:
             the DCM error the sole's band leaves exceeds this (m).
         residual_weight: cost of 1 m of eq. 16 left unsatisfied, against 1 m of footstep shift.
         next_step_weight: cost of 1 m of shift of the second step, against the first's.
+        stop_and_stand: where walking on leaves eq. 16 unmet by more than ``stop_residual``,
+            also weigh a stop: the swinging foot lands, the other lands beside it and the robot
+            stands (the plan's tail of commanded footsteps dropped); the cheaper one is taken.
+        stop_residual: the walk-on residual (m) above which a stop is weighed.
+        stop_cost: extra cost of a stop (m² of footstep shift), so it is taken only where it
+            clearly beats walking on.
     """
 
     enabled: bool = False
@@ -105,10 +119,14 @@ class RecoveryConfig:
     double_support_trigger: float = 0.02
     residual_weight: float = 1000.0
     next_step_weight: float = 1.0
+    stop_and_stand: bool = False
+    stop_residual: float = 0.02
+    stop_cost: float = 0.01
 
     def __post_init__(self) -> None:
         nonneg = ("ankle_x", "ankle_y", "deadband", "reach_forward", "reach_backward")
         nonneg += ("min_width", "min_swing_left", "min_time_to_land", "timing_weight")
+        nonneg += ("stop_residual", "stop_cost")
         check_fields(
             self, (*nonneg, "residual_tolerance", "double_support_trigger"), False, "recovery."
         )
@@ -118,68 +136,6 @@ class RecoveryConfig:
             raise ConfigError(
                 f"recovery.min_width must be <= max_width ({self.max_width}), got {self.min_width}"
             )
-
-
-def min_norm_box(
-    target: NDArray[np.float64],
-    lever: NDArray[np.float64],
-    lo: NDArray[np.float64],
-    hi: NDArray[np.float64],
-    weight: NDArray[np.float64],
-) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """``argmin Σ w_i v_i²`` subject to ``Σ a_i v_i = b`` and ``lo ≤ v ≤ hi``, batched; where the
-    bounds cannot meet ``b``, the ``v`` in the box nearest to meeting it.
-
-    Args:
-        target: ``b``, shape ``(...)``.
-        lever: ``a > 0``, shape ``(..., n)``.
-        lo, hi: bounds, shape ``(..., n)``, ``lo ≤ hi``.
-        weight: ``w > 0``, shape ``(n,)`` or ``(..., n)``.
-
-    Returns ``(v (..., n), residual b − a·v (...))``. The problem is separable but for one
-    constraint, so its solution is ``v_i(λ) = clip(λ a_i / w_i, lo_i, hi_i)`` for the multiplier
-    ``λ`` with ``a·v(λ) = b``. ``a·v(λ)`` is piecewise linear and non-decreasing in ``λ``, with
-    breakpoints where a variable meets a bound: it is evaluated there and ``λ`` interpolated on
-    the segment that holds ``b`` (exact; ``a·lo`` and ``a·hi`` are its ends).
-    """
-    b = np.asarray(target, dtype=float)
-    a = np.asarray(lever, dtype=float)
-    lo = np.asarray(lo, dtype=float)
-    hi = np.asarray(hi, dtype=float)
-    g = a / np.broadcast_to(np.asarray(weight, dtype=float), a.shape)
-    bp = np.sort(np.concatenate([lo / g, hi / g], axis=-1), axis=-1)  # (..., 2n)
-    f = (
-        a[..., None, :]
-        * np.clip(bp[..., :, None] * g[..., None, :], lo[..., None, :], hi[..., None, :])
-    ).sum(axis=-1)  # (..., 2n)
-    m = bp.shape[-1]
-    j = np.clip((f <= b[..., None]).sum(axis=-1) - 1, 0, m - 2)
-    take = np.take_along_axis
-    f0, f1 = take(f, j[..., None], -1)[..., 0], take(f, j[..., None] + 1, -1)[..., 0]
-    l0, l1 = take(bp, j[..., None], -1)[..., 0], take(bp, j[..., None] + 1, -1)[..., 0]
-    frac = np.clip(np.divide(b - f0, f1 - f0, out=np.zeros_like(b), where=f1 > f0), 0.0, 1.0)
-    lam = l0 + frac * (l1 - l0)
-    v = np.clip(lam[..., None] * g, lo, hi)
-    return v, b - (a * v).sum(axis=-1)
-
-
-@lru_cache(maxsize=64)
-def _transfer_table(duration: float, omega: float, kind: str) -> tuple[float, NDArray, NDArray]:
-    u = PiecewisePolynomial.transfer(0.0, duration, 0.0, 1.0, kind=kind, t0=-1.0)
-    grid = np.linspace(0.0, duration, 33)
-    values = BoundedCoM(u, omega, xs0=0.0).divergent(grid)
-    return float(values[0]), grid, np.asarray(values, dtype=float)
-
-
-def transfer_value(tau: float, duration: float, omega: float, kind: str = "quintic") -> float:
-    """``x_u*`` (eq. 16) of the held unit step whose transfer of ``duration`` (s) started ``tau``
-    seconds ago (``tau < 0``: starts in ``−tau`` s): ``σ e^{ω tau}`` before it, 1 after it."""
-    sigma, grid, values = _transfer_table(round(float(duration), 9), float(omega), kind)
-    if tau <= 0.0:
-        return sigma * math.exp(omega * tau)
-    if tau >= duration:
-        return 1.0
-    return float(np.interp(tau, grid, values))
 
 
 def _fade_landing(plan, t: float, k: int) -> int:
@@ -204,6 +160,7 @@ class RecoveryDecision:
     shifts: NDArray[np.float64]  # (2, 2) world (dx, dy) of footsteps index, index + 1 (m)
     sooner: NDArray[np.float64]  # (2,) its landing and the next one's single support (s, ≤ 0)
     residual: NDArray[np.float64]  # (2,) eq. 16 left unmet after it (m, world)
+    stop: bool = False  # it ends the walk: index + 1 lands beside index, then the robot stands
 
 
 class RecoveryStepper:
@@ -261,7 +218,7 @@ class RecoveryStepper:
         measured CoM state (m, m/s, world); True if the plan changed (it is then rebuilt from
         that state). ``dcm_ref``: the current plan's ``x_u*`` at ``t`` if the caller has it."""
         cfg, gait = self.config, self.gait
-        if not cfg.enabled or planner.stopping:
+        if not cfg.enabled or (planner.stopping and not cfg.stop_and_stand):
             return False
         plan = planner.plan
         om = gait.omega
@@ -271,7 +228,10 @@ class RecoveryStepper:
             return False  # the start from standing, or standing
         in_air = t < plan.t_land[k]
         f = k if in_air and plan.t_land[k] - t >= cfg.min_swing_left else k + 1
-        if f + 1 >= n - 1:
+        stopped = planner.stopping  # then only the swinging foot and the one beside it move
+        if stopped and not (f == k and f + 1 == n - 1):
+            return False
+        if not stopped and f + 1 >= n - 1:
             return False  # the stop: its last footstep stays beside the other
         com = np.asarray(com, dtype=float)[:2]
         xi = com + np.asarray(com_vel, dtype=float)[:2] / om
@@ -350,41 +310,84 @@ class RecoveryStepper:
             hi[:, :, 1] = np.minimum(hi[:, :, 1], reach[:, None] - to_target)
             hi[:, :, 1] = np.maximum(hi[:, :, 1], lo[:, :, 1])
         weight = np.array([1e-4, 1.0, cfg.next_step_weight])
-        # the nominal timing first (candidate 0): re-timed only where it leaves eq. 16 unmet
-        v0, r0 = min_norm_box(e_loc[:1], lever[:1], lo[:1], hi[:1], weight)
-        # the DCM error the sole's band leaves (m, per axis)
-        excess = float(np.abs(e_loc[0] - lever[0, :, 0] * v0[0, :, 0]).max())
-        if f != k and excess < cfg.double_support_trigger:
-            return False  # double support: the stabilizer's ZMP takes small errors
-        if len(df) == 1 or float(np.abs(r0).max()) <= cfg.residual_tolerance:
-            v, resid, best = v0, r0, 0
-        else:
-            v, resid = min_norm_box(e_loc, lever, lo, hi, weight)
+
+        def solve(e_loc, lever, lo, hi, nominal=None):
+            """(shifts, residuals, best candidate, its cost): the nominal timing first
+            (candidate 0; ``nominal``: its solution), re-timed only where it leaves eq. 16
+            unmet."""
+            if nominal is None:
+                nominal = min_norm_box(e_loc[:1], lever[:1], lo[:1], hi[:1], weight)
+            v, resid = nominal
+            if len(df) > 1 and float(np.abs(resid).max()) > cfg.residual_tolerance:
+                v, resid = min_norm_box(e_loc, lever, lo, hi, weight)
             cost = (
                 cfg.residual_weight * (resid**2).sum(axis=-1)
                 + (v[:, :, 1] ** 2).sum(axis=-1)
                 + cfg.next_step_weight * (v[:, :, 2] ** 2).sum(axis=-1)
-                + cfg.timing_weight * (df**2 + dg**2)
+                + cfg.timing_weight * (df[: len(v)] ** 2 + dg[: len(v)] ** 2)
             )
-            best = int(np.argmin(cost))
+            i = int(np.argmin(cost))
+            return v, resid, i, float(cost[i])
+
+        # the DCM error the sole's band leaves (m, per axis), at the nominal timing
+        v0, r0 = min_norm_box(e_loc[:1], lever[:1], lo[:1], hi[:1], weight)
+        excess = float(np.abs(e_loc[0] - lever[0, :, 0] * v0[0, :, 0]).max())
+        if f != k and excess < cfg.double_support_trigger:
+            return False  # double support: the stabilizer's ZMP takes small errors
+        stop = False
+        if stopped:
+            v = resid = None
+            best, cost = 0, math.inf
+        else:
+            v, resid, best, cost = solve(e_loc, lever, lo, hi, (v0, r0))
+        if (
+            cfg.stop_and_stand
+            and f == k
+            and (stopped or float(np.abs(resid[best]).max()) > cfg.stop_residual)
+        ):
+            # the stop: f + 1 lands beside f (where the planner's stop puts it), then the ZMP
+            # moves to between the feet over stop_duration; no commanded footstep after it
+            if stopped:
+                p_stop, t_stop = pl[f + 1].xy, plan.t_land[f + 1]
+            else:
+                p_stop = place(pl[f].path, 1 - pl[f].side, gait).xy
+                t_stop = plan.t_land[f] + plan.transfers[f] + gait.single_support
+            s_stop = transfer_value(t - t_stop, gait.stop_duration, om, gait.transfer) * g2
+            mid = 0.5 * (pl[f].xy + p_stop)
+            err_s = xi[None, :] - z_fixed - term_f[None, :] * s_f[:, None]
+            err_s = err_s - (mid - z[f])[None, :] * s_stop[:, None]
+            lever_s = np.array(lever)
+            lever_s[:, :, 2] = np.maximum(0.5 * s_stop, 1e-12)[:, None]  # u_g moves mid by half
+            rel_s = r.T @ (p_stop - pl[f].xy)
+            lo_s, hi_s = lo.copy(), hi.copy()
+            lo_s[:, :, 2] = np.array([box[0, 0], -box[1, 1] if out_f > 0 else box[0, 1]]) - rel_s
+            hi_s[:, :, 2] = np.array([box[1, 0], -box[0, 1] if out_f > 0 else box[1, 1]]) - rel_s
+            vs, rs, bs, cs = solve(err_s @ r, lever_s, lo_s, hi_s)
+            if stopped or cs + cfg.stop_cost < cost:
+                v, resid, best, stop = vs, rs, bs, True
         u_f, u_g = r @ v[best, :, 1], r @ v[best, :, 2]
         sooner_f, sooner_g = float(df[best]), float(dg[best])
         moved = max(float(np.hypot(*u_f)), float(np.hypot(*u_g))) >= max(cfg.deadband, 1e-9)
-        if not moved and sooner_f == 0.0 and sooner_g == 0.0:
+        if not moved and sooner_f == 0.0 and sooner_g == 0.0 and not (stop and not stopped):
             return False
+        gid = plan.first_index + f
+        if stop and not stopped:
+            planner.stop(t)  # f + 1 becomes the footstep beside f; the plan's tail is dropped
+            drop = planner.plan.first_index - plan.first_index  # its replan trims the history
+            f, k = f - drop, k - drop
+        now = planner.plan  # after a stop: its footsteps and their timing
         if sooner_f < 0.0:
             if f == k:
-                planner.land_earlier(f, plan.t_land[f] + sooner_f, t)
+                planner.land_earlier(f, now.t_land[f] + sooner_f, t)
             else:
-                planner.set_single_support(f, plan.t_land[f] - plan.t_lift[f] + sooner_f, t)
+                planner.set_single_support(f, now.t_land[f] - now.t_lift[f] + sooner_f, t)
         if sooner_g < 0.0:
-            ss = plan.t_land[f + 1] - plan.t_lift[f + 1] + sooner_g
+            ss = now.t_land[f + 1] - now.t_lift[f + 1] + sooner_g
             planner.set_single_support(f + 1, ss, t)
         if moved:
             planner.shift_footstep(f, float(u_f[0]), float(u_f[1]), t)
             if cfg.next_step and float(np.hypot(*u_g)) > 1e-6:
                 planner.shift_footstep(f + 1, float(u_g[0]), float(u_g[1]), t)
-        gid = plan.first_index + f
         planner.replan(t, com, np.asarray(com_vel, dtype=float)[:2])
         self.decisions.append(
             RecoveryDecision(
@@ -393,6 +396,7 @@ class RecoveryStepper:
                 shifts=np.array([u_f, u_g]),
                 sooner=np.array([sooner_f, sooner_g]),
                 residual=r @ resid[best],
+                stop=stop,
             )
         )
         if sooner_f < 0.0 or sooner_g < 0.0:
