@@ -6,6 +6,7 @@ The training run is shared (``trained_run`` in conftest.py).
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import json
 import math
@@ -25,6 +26,8 @@ from agents.evaluation import EVAL_ENV, PLAN_ONLY
 from agents.evaluation import cli as evaluate_cli
 from agents.training import cli as train_cli
 from agents.training.checkpoints import ALGOS, atomic_write_json
+from lipgym.control import controller_preset
+from lipgym.envs import make_config
 
 pytestmark = pytest.mark.slow  # training runs
 
@@ -120,6 +123,12 @@ def test_resume_continues_steps_and_optimizer(trained_run, tmp_path, monkeypatch
     from stable_baselines3.common.save_util import load_from_zip_file
 
     run = copy_run(trained_run, tmp_path / "resume")
+    # as if trained while the registered envs walked on the classic controller: its env id and
+    # env kwargs name none, only the stored config holds it; the resumed run keeps it
+    cfg = json.loads((run / "config.json").read_text())
+    classic = json.loads(json.dumps(dataclasses.asdict(controller_preset("classic"))))
+    cfg["env_config"]["controller"] = classic
+    atomic_write_json(run / "config.json", cfg)
     _, saved, _ = load_from_zip_file(run / "final_model.zip", device="cpu")
     saved_opt = saved["policy.optimizer"]["state"]
     loaded = {}
@@ -132,9 +141,18 @@ def test_resume_continues_steps_and_optimizer(trained_run, tmp_path, monkeypatch
         return model
 
     monkeypatch.setattr(train_cli, "load_model", spy)
+    built = []
+    real_vec = train_cli.make_vec_env
+
+    def vec_spy(env_id, n_envs, seed, env_kwargs, **kwargs):
+        built.append(make_config(None, **{**gym.spec(env_id).kwargs, **env_kwargs}).controller)
+        return real_vec(env_id, n_envs, seed, env_kwargs, **kwargs)
+
+    monkeypatch.setattr(train_cli, "make_vec_env", vec_spy)
     train_cli.main(
         ["--resume", str(run), "--total-timesteps", "4096", "--no-progress", "--no-subproc"]
     )
+    assert built and all(c == controller_preset("classic") for c in built)
     assert loaded["state"].keys() == saved_opt.keys() and saved_opt
     for k, v in saved_opt.items():
         for name, t in v.items():

@@ -193,6 +193,19 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _trained_controller(env_kwargs: dict[str, Any], env_config: dict[str, Any] | None) -> dict:
+    """``env_kwargs`` of a resumed run with the controller its ``env_config`` stored (its
+    preset and the options away from it), whatever its env id registers now: a run trained
+    on the ``classic`` controller resumes on it."""
+    if not env_config or "controller" not in env_config:
+        return env_kwargs
+    from agents.evaluation.priors import interface_of
+
+    own = interface_of({"controller": env_config["controller"]})  # its preset and options
+    kept = {k: v for k, v in env_kwargs.items() if k.split(".")[0] != "controller"}
+    return {**kept, **own}
+
+
 def main(argv: list[str] | None = None) -> Path:
     """Parse ``argv`` and train; the run directory. Bad options exit 2 (argparse); a
     :class:`CheckpointError` names the file; an exception in ``learn()`` is recorded in the
@@ -228,7 +241,9 @@ def main(argv: list[str] | None = None) -> Path:
             )
         require_trusted(resume_from, saved, args.trust_pickle)
         env_id, algo = saved["env"], saved["algo"]
-        env_kwargs = parse_env_kwargs([json.dumps(saved["env_kwargs"])])
+        env_kwargs = _trained_controller(
+            parse_env_kwargs([json.dumps(saved["env_kwargs"])]), saved.get("env_config")
+        )
         seed, n_envs = saved["seed"], saved["n_envs"]
         hp = saved["hyperparams"]
         total = saved["total_timesteps"] if args.total_timesteps is None else args.total_timesteps
