@@ -22,7 +22,7 @@ import gymnasium as gym
 from agents.evaluation.scenarios import EVAL_ENV
 from agents.evaluation.specs import PLAN_ONLY, AgentSpec
 from lipgym.control import CLASSIC_PRESET, ControllerConfig, controller_preset, preset_name
-from lipgym.envs import make_config
+from lipgym.envs import WalkEnvConfig, make_config
 
 __all__ = [
     "INTERFACE_FIELDS",
@@ -31,6 +31,7 @@ __all__ = [
     "agent_interface",
     "baseline_agents",
     "baseline_name",
+    "config_of",
     "controller_of",
     "interface_of",
     "uses_step_adjust",
@@ -106,11 +107,18 @@ def interface_of(env_config: dict[str, Any] | None) -> dict[str, Any]:
     return out
 
 
+def config_of(interface: dict[str, Any], env_id: str = EVAL_ENV) -> WalkEnvConfig:
+    """The env config an agent acting through ``interface`` (with any shared options already on
+    it) walks in on ``env_id``, before a scenario's overrides: the id's registered kwargs, then
+    the interface (its controller, unless it names none)."""
+    return make_config(None, **{**(gym.spec(env_id).kwargs or {}), **interface})
+
+
 def controller_of(interface: dict[str, Any]) -> ControllerConfig:
     """The controller an agent acting through ``interface`` walks on in the evaluation env
     (:data:`~agents.evaluation.scenarios.EVAL_ENV`: its registered preset unless the interface
     names one)."""
-    return make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **interface}).controller
+    return config_of(interface).controller
 
 
 def agent_interface(agent: AgentSpec | None) -> dict[str, Any]:

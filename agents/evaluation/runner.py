@@ -14,7 +14,6 @@ import time
 from pathlib import Path
 from typing import Any
 
-import gymnasium as gym
 import numpy as np
 
 from agents.evaluation.compare import push_comparisons, vs_plan_only
@@ -22,9 +21,8 @@ from agents.evaluation.configs import config_as_json, config_diff, dotted
 from agents.evaluation.episode import make_env, run_episode
 from agents.evaluation.loading import clear_cache, init_worker, load_checkpoints
 from agents.evaluation.metrics import aggregate
-from agents.evaluation.priors import agent_interface, baseline_agents, with_shared
+from agents.evaluation.priors import agent_interface, baseline_agents, config_of, with_shared
 from agents.evaluation.scenarios import (
-    EVAL_ENV,
     PUSH_EPISODES,
     PUSH_LEVEL_STEP,
     PUSH_SPEED,
@@ -35,7 +33,7 @@ from agents.evaluation.scenarios import (
 )
 from agents.evaluation.specs import AgentSpec, unique_names
 from agents.versions import versions
-from lipgym.envs import WalkEnvConfig, make_config
+from lipgym.envs import WalkEnvConfig
 from lipgym.robots import G1, load_model
 
 __all__ = ["agent_config", "episode_overrides", "evaluate", "mismatches", "write_videos"]
@@ -47,11 +45,7 @@ def agent_config(env_id: str, agent: AgentSpec | None) -> WalkEnvConfig:
     """The env config ``agent`` walks in before a scenario's overrides: ``env_id``'s, the
     agent's control interface and controller, the user's env kwargs (its gait times the
     scenario's pushes)."""
-    kwargs = {
-        **(gym.spec(env_id).kwargs or {}),
-        **with_shared(agent_interface(agent), _STATE["env_kwargs"]),
-    }
-    return make_config(None, **kwargs)
+    return config_of(with_shared(agent_interface(agent), _STATE["env_kwargs"]), env_id)
 
 
 def episode_overrides(
@@ -201,8 +195,8 @@ def mismatches(agent: AgentSpec, scenarios: list[Scenario]) -> list[dict[str, An
         exempt = {dotted(k) for k in own}
         if _STATE["max_steps"] is not None:
             exempt.add("max_episode_steps")
-        kwargs = {**(gym.spec(sc.env_id).kwargs or {}), **episode_overrides(sc, 0, 0, agent)}
-        diffs = config_diff(agent.env_config, config_as_json(make_config(None, **kwargs)), exempt)
+        evaluated = config_of(episode_overrides(sc, 0, 0, agent), sc.env_id)
+        diffs = config_diff(agent.env_config, config_as_json(evaluated), exempt)
         if agent.env and agent.env != sc.env_id:
             diffs.insert(0, {"field": "env", "trained": agent.env, "evaluated": sc.env_id})
         for d in diffs:
@@ -264,8 +258,7 @@ def evaluate(
     _STATE.update(
         robot=robot, seed=int(seed), env_kwargs=dict(env_kwargs or {}), max_steps=max_episode_steps
     )
-    base_kwargs = {**(gym.spec(EVAL_ENV).kwargs or {}), **_STATE["env_kwargs"]}
-    base = make_config(None, **base_kwargs)
+    base = config_of(_STATE["env_kwargs"])
     torso = robot.model.body("torso_link").id
     scenarios = [
         sc

@@ -38,6 +38,9 @@ PUSH_STEP = 4  # the earliest pushed step (1 = the first swing): 3.2–3.8 s sin
 # episode's second push outside it (default_push_step)
 PUSH_PHASE = 0.3  # push start, fraction of that single support
 SURVIVE_AFTER = 3.0  # s after the push start; the episode ends then (so one push only)
+# the env pushes again one push interval after the first: a pushed step lifting off before this
+# (plan time, s) would see that second push inside its episode
+_EARLIEST_LIFT_OFF = SURVIVE_AFTER - 0.1
 PUSH_LEVEL_STEP = 2.0  # N·s between the push benchmark's levels (its first level too)
 PUSH_MAX_IMPULSE = 60.0  # N·s: the push benchmark's sweep stops here at the latest
 PUSH_EPISODES = 24  # episodes per level of the push benchmark (draws of phase and direction)
@@ -160,7 +163,7 @@ def default_push_step(cfg: WalkEnvConfig) -> int:
     later than ``SURVIVE_AFTER − 0.1`` s (the env pushes again one push interval after the
     first, so an earlier push would see a second one inside its episode)."""
     k = PUSH_STEP
-    while cfg.controller.gait.lift_off(k) <= SURVIVE_AFTER - 0.1:
+    while cfg.controller.gait.lift_off(k) <= _EARLIEST_LIFT_OFF:
         k += 1
     return k
 
@@ -173,9 +176,9 @@ def _lift_off(cfg: WalkEnvConfig, push_step: int | None) -> float:
     if isinstance(push_step, bool) or not isinstance(push_step, int) or push_step < 1:
         raise ValueError(f"push_step must be an integer >= 1 (1: the first swing), got {push_step}")
     t0 = cfg.controller.gait.lift_off(push_step)
-    if t0 <= SURVIVE_AFTER - 0.1:  # the env pushes again one push interval after the first
+    if t0 <= _EARLIEST_LIFT_OFF:
         raise ValueError(
-            f"push_step {push_step} lifts off at {t0:.2f} s, before {SURVIVE_AFTER - 0.1:.1f} "
+            f"push_step {push_step} lifts off at {t0:.2f} s, before {_EARLIEST_LIFT_OFF:.1f} "
             "s: a second push would fall inside the episode; push a later step"
         )
     return t0

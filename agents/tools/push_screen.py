@@ -39,9 +39,8 @@ from agents.evaluation import (
     run_episode,
     unique_names,
 )
-from agents.evaluation.priors import with_shared
+from agents.evaluation.priors import config_of, with_shared
 from agents.evaluation.scenarios import PUSH_DIRECTIONS, PUSH_STEP, push_scenario
-from lipgym.envs import make_config
 
 __all__ = ["format_screen", "screen"]
 
@@ -49,8 +48,7 @@ _WORKER: dict[str, Any] = {}
 
 
 def _scenario(env_kwargs: dict[str, Any], name: str, push_step: int | None, robot):
-    base = make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **env_kwargs})
-    return push_scenario(name, base, robot, push_step)
+    return push_scenario(name, config_of(env_kwargs), robot, push_step)
 
 
 def _episode(job: tuple[AgentSpec, dict[str, Any], str, int, float, int, int]) -> bool:
@@ -63,10 +61,10 @@ def _episode(job: tuple[AgentSpec, dict[str, Any], str, int, float, int, int]) -
     scenario = _scenario(env_kwargs, name, push_step, robot)
     _, angle = scenario.directions[index % len(scenario.directions)]
     interface = with_shared(agent_interface(agent), env_kwargs)
-    own = make_config(None, **{**(gym.spec(EVAL_ENV).kwargs or {}), **interface})
     overrides = {
         **interface,
-        **scenario.episode_overrides(None, index, own),  # the push timed in the agent's gait
+        # the push timed in the agent's own gait
+        **scenario.episode_overrides(None, index, config_of(interface)),
         "push_impulse_range": (impulse, impulse),
         "push_angle_range": (angle, angle),
     }

@@ -34,9 +34,8 @@ from agents.evaluation import (
     run_episode,
     unique_names,
 )
-from agents.evaluation.priors import with_shared
+from agents.evaluation.priors import config_of, with_shared
 from agents.evaluation.scenarios import PUSH_DIRECTIONS, push_scenario
-from lipgym.envs import make_config
 
 __all__ = ["AIRBORNE_S", "DIRECTIONS", "plot_traces", "trace_push"]
 
@@ -60,7 +59,7 @@ def _scenario_overrides(
     if not (math.isfinite(impulse) and 0.0 <= impulse <= 100.0):
         raise ValueError(f"impulse must be in [0, 100] N·s, got {impulse}")
     name, angle = DIRECTIONS[direction]
-    own = make_config(None, **{**_registered_kwargs(), **interface})  # its gait times the push
+    own = config_of(interface)  # its gait times the push
     scenario = push_scenario(name, own, robot)
     return {
         **scenario.episode_overrides(None, 0, own),

@@ -268,14 +268,21 @@ class RecoveryStepper:
         r = _rot(ref_step.yaw)
         out_f = 1.0 if pl[f].side == 0 else -1.0
         rel_f = r.T @ (pl[f].xy - ref_step.xy)
-        rel_g = r.T @ (pl[f + 1].xy - pl[f].xy)
         box = np.array([[-cfg.reach_backward, cfg.min_width], [cfg.reach_forward, cfg.max_width]])
         lo_f = np.array([box[0, 0], box[0, 1] if out_f > 0 else -box[1, 1]]) - rel_f
         hi_f = np.array([box[1, 0], box[1, 1] if out_f > 0 else -box[0, 1]]) - rel_f
-        lo_g = np.array([box[0, 0], -box[1, 1] if out_f > 0 else box[0, 1]]) - rel_g
-        hi_g = np.array([box[1, 0], -box[0, 1] if out_f > 0 else box[1, 1]]) - rel_g
-        if not cfg.next_step:
-            lo_g = hi_g = np.zeros(2)
+
+        def next_bounds(target: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
+            """Bounds on the shift of the landing after ``f`` (planned at ``target``, world),
+            within reach of ``f`` on its own side (none without ``next_step``)."""
+            if not cfg.next_step:
+                return np.zeros(2), np.zeros(2)
+            rel = r.T @ (target - pl[f].xy)
+            lo_g = np.array([box[0, 0], -box[1, 1] if out_f > 0 else box[0, 1]]) - rel
+            hi_g = np.array([box[1, 0], -box[0, 1] if out_f > 0 else box[1, 1]]) - rel
+            return lo_g, hi_g
+
+        lo_g, hi_g = next_bounds(pl[f + 1].xy)
         # candidates (C,): Δ_f × Δ_g
         df, dg = np.meshgrid(d_f, d_g, indexing="ij")
         df, dg = df.ravel(), dg.ravel()
@@ -358,10 +365,8 @@ class RecoveryStepper:
             err_s = err_s - (mid - z[f])[None, :] * s_stop[:, None]
             lever_s = np.array(lever)
             lever_s[:, :, 2] = np.maximum(0.5 * s_stop, 1e-12)[:, None]  # u_g moves mid by half
-            rel_s = r.T @ (p_stop - pl[f].xy)
             lo_s, hi_s = lo.copy(), hi.copy()
-            lo_s[:, :, 2] = np.array([box[0, 0], -box[1, 1] if out_f > 0 else box[0, 1]]) - rel_s
-            hi_s[:, :, 2] = np.array([box[1, 0], -box[0, 1] if out_f > 0 else box[1, 1]]) - rel_s
+            lo_s[:, :, 2], hi_s[:, :, 2] = next_bounds(p_stop)
             vs, rs, bs, cs = solve(err_s @ r, lever_s, lo_s, hi_s)
             if stopped or cs + cfg.stop_cost < cost:
                 v, resid, best, stop = vs, rs, bs, True
