@@ -57,6 +57,8 @@ results: $(STAMP)
 	$(EVAL) checkpoints/ablations/plan-timing --suite $(REPORT_SUITES) --json docs/results/plan_timing.json \
 		--csv docs/results/plan_timing.csv --plot docs/figures/results/plan-timing
 	$(EVAL) --plan-only --suite flat,speed,mismatch,rough \
+		--json docs/results/walk_suites_cross_over.json
+	$(EVAL) --plan-only --suite flat,speed,mismatch,rough --env-kwargs controller=quick-recovery \
 		--json docs/results/walk_suites_quick_recovery.json
 	$(EVAL) --plan-only --suite flat,speed,mismatch,rough --env-kwargs controller=classic \
 		--json docs/results/walk_suites_classic.json
@@ -93,8 +95,13 @@ push-benchmark: $(STAMP)
 		--env-kwargs controller=quick-recovery \
 		--json docs/results/push_benchmark_quick_recovery_standing.json
 	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --workers $(NPROC) \
-		--env-kwargs controller.recovery.stop_and_stand=true \
+		--env-kwargs controller=quick-recovery controller.recovery.stop_and_stand=true \
 		--json docs/results/push_benchmark_stop_and_stand.json
+	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --workers $(NPROC) \
+		--json docs/results/push_benchmark_cross_over.json \
+		--plot docs/figures/results/push-benchmark-cross-over
+	MUJOCO_GL=egl $(PY) evaluate.py --plan-only --suite push --push-speed 0 --workers $(NPROC) \
+		--json docs/results/push_benchmark_cross_over_standing.json
 
 # the learning curves of the kept checkpoints (each beside plan-only on its evaluation episodes)
 curves: $(STAMP)

@@ -45,3 +45,7 @@ lipgym/G1WalkClassic-v0:
   <<: *residual
 lipgym/G1WalkPushClassic-v0:
   <<: *residual
+lipgym/G1WalkQuickRecovery-v0:
+  <<: *residual
+lipgym/G1WalkPushQuickRecovery-v0:
+  <<: *residual

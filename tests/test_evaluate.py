@@ -27,7 +27,7 @@ from agents.evaluation import (
     runner,
 )
 from agents.evaluation import cli as evaluate_cli
-from lipgym.control import controller_preset
+from lipgym.control import DEFAULT_PRESET, controller_preset
 from lipgym.errors import CheckpointError
 
 pytestmark = pytest.mark.slow  # a training run and many short evaluations
@@ -39,7 +39,7 @@ def test_train_then_evaluate_flat(trained_run, tmp_path):
         assert (trained_run / f"{name}_vecnormalize.pkl").is_file()
     cfg = json.loads((trained_run / "config.json").read_text())
     assert cfg["num_timesteps"] == 2048
-    assert cfg["status"] == "finished" and cfg["controller_preset"] == "quick-recovery"
+    assert cfg["status"] == "finished" and cfg["controller_preset"] == DEFAULT_PRESET
     out = tmp_path / "eval.json"
     evaluate_cli.main(
         [str(trained_run), "--suite", "flat", "--episodes", "2", "--max-episode-steps", "50",
@@ -88,7 +88,7 @@ def test_checkpoint_on_the_step_adjustment_gets_its_controller_and_baseline(trai
     report = runner.evaluate([run], suite="flat", episodes=1, max_episode_steps=60)
     names = [a["name"] for a in report["agents"]]
     assert names == ["plan-only", "plan-only(step-adjust)", "sa"]
-    presets = ["quick-recovery", "step-adjust", "step-adjust"]
+    presets = [DEFAULT_PRESET, "step-adjust", "step-adjust"]
     assert [a["preset"] for a in report["agents"]] == presets
     assert report["agents"][0]["interface"] == {}
     assert report["agents"][1]["interface"] == {"controller": "step-adjust"}
@@ -167,9 +167,9 @@ def test_baseline_names_are_the_controller_presets():
     lateral = {"controller.step_adjust.timing_lateral": False}
     gain = {"controller.stabilizer.dcm_gain": 4.0}
     dcm4 = {**classic, STEP_ADJUST: True, **timing, **lateral, **gain}
-    agents = baseline_agents([dcm4, {}, {"controller": "quick-recovery"}])
+    agents = baseline_agents([dcm4, {}, {"controller": DEFAULT_PRESET}])
     assert [a.name for a in agents] == ["plan-only", "plan-only(step-timing-dcm4)"]
-    assert [a.preset for a in agents] == ["quick-recovery", "step-timing-dcm4"]
+    assert [a.preset for a in agents] == [DEFAULT_PRESET, "step-timing-dcm4"]
     (_, custom) = baseline_agents([{**classic, STEP_ADJUST: True, **timing}])  # no preset
     assert custom.name == "plan-only(step_adjust.enabled=True,step_adjust.step_timing=True)"
     assert custom.preset is None

@@ -4,7 +4,7 @@
 controller=step-timing-dcm4`` on the command line) gives that controller; dotted options such as
 ``controller.stabilizer.dcm_gain=5.0`` apply on top of the preset. Every preset has its own
 registered env ids (:data:`lipgym.envs.ENV_IDS`); ``lipgym/G1Walk-v0`` and
-``lipgym/G1WalkPush-v0`` walk on :data:`DEFAULT_PRESET` (``quick-recovery``, the benchmark's
+``lipgym/G1WalkPush-v0`` walk on :data:`DEFAULT_PRESET` (``cross-over``, the benchmark's
 plan-only). :class:`ControllerConfig`'s own defaults are the ``classic`` preset: a stored config
 without a field the controller has since gained reads as the controller it was written for.
 
@@ -25,6 +25,11 @@ preset                 the controller
 ``quick-recovery``     ``recovery`` on a quicker gait: 0.45 s single support, 0.04 s double
                        support (0.49 s steps, ``classic`` 0.8 s), re-timed single supports
                        down to 0.25 s: the next step always comes soon. Registered
+                       before ``cross-over``
+``cross-over``         ``quick-recovery`` whose recovery may also land the swinging foot in
+                       line with or up to 3 cm across the stance foot, at least 0.2 m
+                       ahead of or behind it (``recovery.cross_over``), the swing routed
+                       around the stance leg (``gait.keep_out_length``). Registered
                        (:data:`DEFAULT_PRESET`)
 =====================  ==================================================================
 """
@@ -50,7 +55,7 @@ __all__ = [
 ]
 
 #: the preset of the registered env ids (``lipgym/G1Walk-v0``): the benchmark's plan-only
-DEFAULT_PRESET = "quick-recovery"
+DEFAULT_PRESET = "cross-over"
 #: the preset that is :class:`ControllerConfig`'s own defaults (a stored config's base)
 CLASSIC_PRESET = "classic"
 
@@ -72,6 +77,11 @@ CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
         recovery=RecoveryConfig(enabled=True, min_single_support=0.25),
         stabilizer=StabilizerConfig(dcm_gain=4.0),
         gait=GaitConfig(single_support=0.45, double_support=0.04),
+    ),
+    "cross-over": ControllerConfig(
+        recovery=RecoveryConfig(enabled=True, min_single_support=0.25, cross_over=True),
+        stabilizer=StabilizerConfig(dcm_gain=4.0),
+        gait=GaitConfig(single_support=0.45, double_support=0.04, keep_out_length=0.14),
     ),
 }
 

@@ -36,6 +36,14 @@ reward see is the bounded solution through the chosen footsteps. The footsteps a
 keep their nominal increments, and the next rolling-horizon extension places them from the
 command again: the walk returns to the command within two steps.
 
+Landings in line and across (``cross_over``, off by default; on in the ``cross-over`` preset).
+The bounds of ``u_f`` are a union of boxes: the one on the foot's own side (at least
+``min_width`` out) and, ahead of and behind the foot stepped past by at least
+``cross_clearance``, two that reach in to ``cross_width`` (negative: across its line), where the
+G1's legs clear each other (docs/walking.md). Each box is solved as above; the cheapest
+candidate over boxes and timings wins. The planner routes the swing around the stance leg
+(:func:`~lipgym.gait.swing.keep_out_via`, the gait's ``keep_out_length``).
+
 Stop and stand (``stop_and_stand``, off by default). Where walking on leaves eq. 16 unmet by
 more than ``stop_residual``, the same solve is run for a stop: ``f + 1`` lands beside ``f`` and
 the ZMP then moves to between the two feet over ``stop_duration`` (the planner's own stop, no
@@ -58,84 +66,12 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.control.recovery_config import RecoveryConfig
 from lipgym.control.step_basis import min_norm_box, transfer_value
-from lipgym.errors import ConfigError, check_fields
 from lipgym.gait import GaitConfig, GaitPlanner
 from lipgym.gait.footsteps import place
 
 __all__ = ["RecoveryConfig", "RecoveryDecision", "RecoveryStepper"]
-
-
-@dataclass(frozen=True)
-class RecoveryConfig:
-    """Recovery stepping settings (lengths in m in the heading frame of the foot stepped past,
-    times in s).
-
-    Attributes:
-        enabled: choose the footsteps and their timing online (:class:`RecoveryStepper`).
-        ankle_x, ankle_y: ZMP offset the stance sole may take before any footstep moves.
-        deadband: footstep changes smaller than this are not made.
-        reach_forward, reach_backward: farthest landing ahead of / behind the foot stepped past.
-        min_width, max_width: lateral distance of a landing from the foot stepped past, on its
-            own side (``min_width`` keeps the feet from crossing).
-        swing_speed: average horizontal speed a re-targeted swing may need to its new target.
-        min_swing_left: the swinging foot is not re-targeted later than this before landing.
-        min_time_to_land: earliest landing after now that a sooner landing may ask.
-        min_single_support: shortest single support a re-timing may leave.
-        timing_resolution: grid of the landing times tried.
-        retime: allow sooner landings and shorter single supports (else positions only).
-        next_step: also shift the footstep after the first free one (two steps of lookahead).
-        timing_weight: cost of a landing moved by 1 s, against 1 m of footstep shift (1/s²·m²).
-        residual_tolerance: eq. 16 left unmet by at most this at the nominal timing keeps it.
-        double_support_trigger: in double support (or a swing about to land), act only where
-            the DCM error the sole's band leaves exceeds this (m).
-        residual_weight: cost of 1 m of eq. 16 left unsatisfied, against 1 m of footstep shift.
-        next_step_weight: cost of 1 m of shift of the second step, against the first's.
-        stop_and_stand: where walking on leaves eq. 16 unmet by more than ``stop_residual``,
-            also weigh a stop: the swinging foot lands, the other lands beside it and the robot
-            stands (the plan's tail of commanded footsteps dropped); the cheaper one is taken.
-        stop_residual: the walk-on residual (m) above which a stop is weighed.
-        stop_cost: extra cost of a stop (m² of footstep shift), so it is taken only where it
-            clearly beats walking on.
-    """
-
-    enabled: bool = False
-    ankle_x: float = 0.05
-    ankle_y: float = 0.02
-    deadband: float = 0.01
-    reach_forward: float = 0.25
-    reach_backward: float = 0.25
-    min_width: float = 0.12
-    max_width: float = 0.40
-    swing_speed: float = 1.5
-    min_swing_left: float = 0.10
-    min_time_to_land: float = 0.15
-    min_single_support: float = 0.3
-    timing_resolution: float = 0.04
-    retime: bool = True
-    next_step: bool = True
-    timing_weight: float = 0.5
-    residual_tolerance: float = 0.005
-    double_support_trigger: float = 0.02
-    residual_weight: float = 1000.0
-    next_step_weight: float = 1.0
-    stop_and_stand: bool = False
-    stop_residual: float = 0.02
-    stop_cost: float = 0.01
-
-    def __post_init__(self) -> None:
-        nonneg = ("ankle_x", "ankle_y", "deadband", "reach_forward", "reach_backward")
-        nonneg += ("min_width", "min_swing_left", "min_time_to_land", "timing_weight")
-        nonneg += ("stop_residual", "stop_cost")
-        check_fields(
-            self, (*nonneg, "residual_tolerance", "double_support_trigger"), False, "recovery."
-        )
-        positive = ("max_width", "swing_speed", "min_single_support", "timing_resolution")
-        check_fields(self, (*positive, "residual_weight", "next_step_weight"), True, "recovery.")
-        if self.min_width > self.max_width:
-            raise ConfigError(
-                f"recovery.min_width must be <= max_width ({self.max_width}), got {self.min_width}"
-            )
 
 
 def _fade_landing(plan, t: float, k: int) -> int:
@@ -271,6 +207,20 @@ class RecoveryStepper:
         box = np.array([[-cfg.reach_backward, cfg.min_width], [cfg.reach_forward, cfg.max_width]])
         lo_f = np.array([box[0, 0], box[0, 1] if out_f > 0 else -box[1, 1]]) - rel_f
         hi_f = np.array([box[1, 0], box[1, 1] if out_f > 0 else -box[0, 1]]) - rel_f
+        regions = [(lo_f, hi_f)]
+        if cfg.cross_over:  # in line with (or across) the foot stepped past, ahead or behind
+            inner = (
+                (cfg.cross_width, cfg.max_width)
+                if out_f > 0
+                else (-cfg.max_width, -cfg.cross_width)
+            )
+            for x_lo, x_hi in (
+                (cfg.cross_clearance, cfg.reach_forward),
+                (-cfg.reach_backward, -cfg.cross_clearance),
+            ):
+                regions.append(
+                    (np.array([x_lo, inner[0]]) - rel_f, np.array([x_hi, inner[1]]) - rel_f)
+                )
 
         def next_bounds(target: NDArray[np.float64]) -> tuple[NDArray, NDArray]:
             """Bounds on the shift of the landing after ``f`` (planned at ``target``, world),
@@ -285,7 +235,8 @@ class RecoveryStepper:
         lo_g, hi_g = next_bounds(pl[f + 1].xy)
         # candidates (C,): Δ_f × Δ_g
         df, dg = np.meshgrid(d_f, d_g, indexing="ij")
-        df, dg = df.ravel(), dg.ravel()
+        n_timing = df.size
+        df, dg = np.tile(df.ravel(), len(regions)), np.tile(dg.ravel(), len(regions))
         g1 = np.exp(-om * df)  # s'_f / s_f
         g2 = np.exp(-om * (df + dg))  # s'_{f+1} / s_{f+1}, and the tail's
         s_f = s[f] * g1
@@ -307,7 +258,9 @@ class RecoveryStepper:
         lo = np.empty((len(df), 2, 3))
         hi = np.empty((len(df), 2, 3))
         lo[:, :, 0], hi[:, :, 0] = -ankle, ankle
-        lo[:, :, 1], hi[:, :, 1] = lo_f, hi_f
+        for i, (lo_r, hi_r) in enumerate(regions):  # candidates: region-major
+            lo[i * n_timing : (i + 1) * n_timing, :, 1] = lo_r
+            hi[i * n_timing : (i + 1) * n_timing, :, 1] = hi_r
         lo[:, :, 2], hi[:, :, 2] = lo_g, hi_g
         if f == k:  # the swinging foot reaches only so far in the time it has left
             foot = plan.swings[f].evaluate(t)[0][:2]

@@ -3,13 +3,14 @@
 Registered ids (``import lipgym`` registers them):
 
 - ``lipgym/G1Walk-v0``: flat ground, a velocity command per episode, 50 Hz, 1000 steps, on the
-  controller preset :data:`lipgym.control.DEFAULT_PRESET` (``quick-recovery``).
+  controller preset :data:`lipgym.control.DEFAULT_PRESET` (``cross-over``).
 - ``lipgym/G1WalkPush-v0``: the same with random pushes, domain randomization (friction, link
   masses, torso mass, PD gains), one-tick actuator latency and observation noise.
 - the same two on each other controller preset (:mod:`lipgym.control.presets`):
   ``lipgym/G1WalkClassic-v0`` (the controller registered before ``quick-recovery``: 0.8 s steps,
   fixed footsteps), ``lipgym/G1WalkStepAdjust-v0``, ``lipgym/G1WalkStepTiming-v0``,
-  ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0`` and their
+  ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0``,
+  ``lipgym/G1WalkQuickRecovery-v0`` (registered before ``cross-over``) and their
   ``G1WalkPush...`` twins (:data:`PRESET_ENV_IDS`).
 
 ``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
@@ -51,6 +52,7 @@ _PRESET_SUFFIX = {
     "step-timing": "StepTiming",
     "step-timing-dcm4": "StepTimingDCM4",
     "recovery": "Recovery",
+    "quick-recovery": "QuickRecovery",
 }
 
 #: env id → (controller preset, pushes and randomization on)

@@ -173,9 +173,9 @@ class WalkEnvConfig:
         perturbation: pushes and randomization.
         controller: the analytical controller (prior, observation and reward reference), or
             the name of a preset (:data:`lipgym.control.CONTROLLER_PRESETS`: ``"classic"``,
-            ``"quick-recovery"``, ``"step-timing-dcm4"``, ...), replaced by its config.
+            ``"cross-over"``, ``"step-timing-dcm4"``, ...), replaced by its config.
             Default: the registered preset (:data:`lipgym.control.DEFAULT_PRESET`,
-            ``"quick-recovery"``); :class:`ControllerConfig`'s own defaults are ``"classic"``.
+            ``"cross-over"``); :class:`ControllerConfig`'s own defaults are ``"classic"``.
     """
 
     prior: str = "plan"

@@ -60,6 +60,11 @@ class GaitConfig:
         max_step_change: largest change of the forward step from one step to the next (m).
         min_foot_separation: the feet never come closer than this laterally (m).
         zmp_offset_x: ZMP reference ahead of the sole centre, in the foot frame (m).
+        keep_out_length, keep_out_width: a swing passes no closer to the stance foot than
+            this, ahead or behind (m), unless at least ``keep_out_width`` out on its own side
+            (m): a path through that band goes by its corner (:func:`~lipgym.gait.swing.
+            keep_out_via`), so a landing close in front of, behind or across the stance foot
+            is reached around the stance leg. ``keep_out_length`` 0: straight swings.
         transfer: ``"cubic"`` or ``"quintic"`` ZMP transfer polynomial in double support.
         horizon_steps: footsteps planned ahead of the current one (the plan ends with a stop).
         g: gravity (m/s²).
@@ -80,6 +85,8 @@ class GaitConfig:
     max_step_change: float = 0.1
     min_foot_separation: float = 0.14
     zmp_offset_x: float = 0.0
+    keep_out_length: float = 0.0
+    keep_out_width: float = 0.11
     transfer: str = "quintic"
     horizon_steps: int = 8
     g: float = 9.81
@@ -100,6 +107,8 @@ class GaitConfig:
         _check("max_step_change", self.max_step_change, 0.01, 2.0)
         _check("min_foot_separation", self.min_foot_separation, 0.0, self.step_width)
         _check("zmp_offset_x", self.zmp_offset_x, -0.2, 0.2)
+        _check("keep_out_length", self.keep_out_length, 0.0, 0.5)
+        _check("keep_out_width", self.keep_out_width, 0.0, self.step_width)
         _check("horizon_steps", self.horizon_steps, 2, 100)
         _check("g", self.g, 0.0, 100.0, lo_open=True)
         if self.transfer not in ("cubic", "quintic"):

@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 
 from lipgym.gait.config import Command, GaitConfig
 from lipgym.gait.footsteps import LEFT, Footstep, next_footstep, place, stance_path_pose
-from lipgym.gait.swing import SwingTrajectory
+from lipgym.gait.swing import SwingTrajectory, keep_out_via
 from lipgym.gait.walking_plan import GaitReference, WalkingPlan
 from lipgym.lip import BoundedCoM, PiecewisePolynomial, boundedness_constraint
 
@@ -112,6 +112,33 @@ class GaitPlanner:
                 start.pose, step.pose, t_lift, t_land, c.swing_height, c.touchdown_depth
             )
         )
+        self._swings[k] = self._routed(k, self._swings[k], t_lift)
+
+    def _routed(self, j: int, sw: SwingTrajectory, t: float) -> SwingTrajectory:
+        """Swing ``sw`` of placement ``j`` from ``t`` on, through the corner of the stance
+        foot's keep-out where its path would cross it (``keep_out_length`` > 0); unchanged
+        otherwise. The via point is passed at the share of the swing time its share of the
+        path length takes, at the swing's average speed."""
+        c = self.config
+        t0 = max(t, sw.t_lift)
+        if c.keep_out_length <= 0.0 or t0 >= sw.t_land - 0.05:
+            return sw
+        p = sw.state(t0)[0]
+        goal = sw.target
+        side = 1.0 if self._placements[j].side == LEFT else -1.0
+        stance = self._placements[j - 1].pose
+        via = keep_out_via(p[:2], goal[:2], stance, side, c.keep_out_length, c.keep_out_width)
+        if via is None:
+            return sw
+        l1 = float(np.hypot(*(via - p[:2])))
+        l2 = float(np.hypot(*(goal[:2] - via)))
+        T = sw.t_land - t0
+        share = min(max(l1 / max(l1 + l2, 1e-9), 0.15), 0.85)
+        direction = (goal[:2] - via) / max(l2, 1e-9)
+        speed = (l1 + l2) / T
+        v_via = [speed * direction[0], speed * direction[1], (goal[2] - p[2]) / T]
+        pose_via = [via[0], via[1], p[2] + share * (goal[2] - p[2])]
+        return sw.through(t0, pose_via, t0 + share * T, v_via, goal)
 
     def _truncate(self, k: int) -> None:
         del self._placements[k:], self._t_lift[k:], self._t_land[k:], self._swings[k:]
@@ -303,7 +330,7 @@ class GaitPlanner:
                 f"double_support must be in (0, {self._transfers[index]}] s, got {double_support}"
             )
         shift = t_land + ds - (self._t_land[index] + self._transfers[index])
-        self._swings[index] = sw.retime(t, t_land)
+        self._swings[index] = self._routed(index, sw.retime(t, t_land), t)
         self._t_land[index] = float(t_land)
         self._transfers[index] = ds
         self._delay(index + 1, shift)
@@ -317,7 +344,7 @@ class GaitPlanner:
             self._t_land[j] += shift
             sw = self._swings[j]
             if sw is not None:
-                self._swings[j] = SwingTrajectory.between(
+                sw = SwingTrajectory.between(
                     self._placements[j - 2].pose,
                     self._placements[j].pose,
                     self._t_lift[j],
@@ -325,6 +352,7 @@ class GaitPlanner:
                     sw.height,
                     sw.depth,
                 )
+                self._swings[j] = self._routed(j, sw, sw.t_lift)
 
     def set_single_support(self, index: int, duration: float, t: float) -> None:
         """Give placement ``index``, not lifted yet at ``t``, a single support of ``duration`` (s):
@@ -354,10 +382,10 @@ class GaitPlanner:
             if sw is None:
                 continue
             if self._t_lift[j] <= t:
-                self._swings[j] = sw.retarget(t, self._placements[j].pose)
+                self._swings[j] = self._routed(j, sw.retarget(t, self._placements[j].pose), t)
             else:
                 start = self._placements[j - 2]
-                self._swings[j] = SwingTrajectory.between(
+                sw = SwingTrajectory.between(
                     start.pose,
                     self._placements[j].pose,
                     self._t_lift[j],
@@ -365,3 +393,4 @@ class GaitPlanner:
                     sw.height,
                     sw.depth,
                 )
+                self._swings[j] = self._routed(j, sw, sw.t_lift)
