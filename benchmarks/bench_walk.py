@@ -5,8 +5,10 @@
 
 Every run starts standing in the crouch (the seed perturbs the initial joint state), walks with
 the command for the scenario's duration, then stops and stands for 2 s; a run survives if it
-never falls. The table gives, per scenario, survivals over seeds and the means of the metrics of
-:class:`lipgym.walk.WalkResult`; the acceptance lines check them against the issue's figures.
+never falls; the joystick case redraws the command every 3–5 s within :data:`JOYSTICK`
+(:func:`lipgym.walk.joystick_commands`, each seed its own schedule). The table gives, per
+scenario, survivals over seeds and the means of the metrics of :class:`lipgym.walk.WalkResult`;
+the acceptance lines check them against the issue's figures.
 ``--push`` adds the push-recovery sweep of ``benchmarks/bench_push.py``. ``--presets`` runs every
 scenario on each controller preset (:mod:`lipgym.control.presets`), the runs of one seed side by
 side in the same worker pool, and prints each preset's controller cost as a ratio of the first's.
@@ -15,6 +17,7 @@ side in the same worker pool, and prints each preset's controller cost as a rati
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import os
 import sys
@@ -26,7 +29,7 @@ import numpy as np
 
 from lipgym.control import DEFAULT_PRESET, controller_preset
 from lipgym.robots import G1, load_model
-from lipgym.walk import WalkScenario, simulate_walk
+from lipgym.walk import WalkScenario, joystick_commands, simulate_walk
 
 
 @dataclass(frozen=True)
@@ -38,16 +41,23 @@ class Case:
     duration: float
     lateral: float = 0.0
     yaw_rate: float = 0.0
+    joystick: bool = False  # a random command every 3–5 s within JOYSTICK (the seed's own)
 
+
+#: the random joystick's ranges (vx m/s, vy m/s, yaw rate rad/s)
+JOYSTICK = {"vx": (-0.1, 0.5), "vy": (-0.2, 0.2), "yaw_rate": (-0.5, 0.5)}
 
 CASES = (
     Case("forward 0.1 m/s, 60 s", 0.1, 60.0),
     Case("forward 0.25 m/s, 60 s", 0.25, 60.0),
     Case("forward 0.3 m/s, 60 s", 0.3, 60.0),
-    Case("forward 0.5 m/s, 30 s", 0.5, 30.0),
+    Case("forward 0.5 m/s, 60 s", 0.5, 60.0),
     Case("turn 0.2 rad/s, 30 s", 0.1, 30.0, yaw_rate=0.2),
     Case("turn 0.4 rad/s, 30 s", 0.1, 30.0, yaw_rate=0.4),
+    Case("turn in place 0.5 rad/s", 0.0, 30.0, yaw_rate=0.5),
     Case("lateral 0.1 m/s, 30 s", 0.0, 30.0, lateral=0.1),
+    Case("lateral 0.2 m/s, 30 s", 0.0, 30.0, lateral=0.2),
+    Case("joystick, 60 s", 0.0, 60.0, joystick=True),
 )
 
 _ROBOT = None
@@ -67,6 +77,7 @@ def _run(args: tuple[Case, int, str]) -> dict:
         duration=case.duration,
         stand=2.0,
         seed=seed,
+        commands=joystick_commands(case.duration, seed, **JOYSTICK) if case.joystick else (),
     )
     res = simulate_walk(scenario, _ROBOT, controller_preset(preset))
     return {"case": case.name, "seed": seed, "preset": preset, **res.metrics()}
@@ -128,9 +139,15 @@ def acceptance(summary: list[dict]) -> list[tuple[str, str, str, bool]]:
     surv("forward 0.25 m/s, 60 s", 20, "must")
     surv("turn 0.2 rad/s, 30 s", 20, "must")
     surv("forward 0.3 m/s, 60 s", 20, "target")
-    surv("forward 0.5 m/s, 30 s", 18, "target")
     surv("turn 0.4 rad/s, 30 s", 20, "target")
     surv("lateral 0.1 m/s, 30 s", 20, "target")
+    surv("forward 0.5 m/s, 60 s", 20, "must")  # the walker's envelope (speed and terrain)
+    surv("lateral 0.2 m/s, 30 s", 20, "must")
+    surv("turn in place 0.5 rad/s", 20, "must")
+    surv("joystick, 60 s", 20, "must")
+    if "forward 0.3 m/s, 60 s" in by:
+        rms = by["forward 0.3 m/s, 60 s"]["com_rms_m"]
+        lines.append(("must", "CoM RMS ≤ 1.5 cm at 0.3 m/s", f"{100 * rms:.2f} cm", rms <= 0.015))
     if "forward 0.25 m/s, 60 s" in by:
         s = by["forward 0.25 m/s, 60 s"]
         rms, inside = s["com_rms_m"], s["zmp_inside_fraction"]
@@ -194,7 +211,7 @@ def main(argv: list[str] | None = None) -> dict:
     seeds = args.seeds
     if args.quick:
         seeds = min(seeds, 3)
-        cases = [Case(c.name, c.speed, 10.0, c.lateral, c.yaw_rate) for c in cases]
+        cases = [dataclasses.replace(c, duration=10.0) for c in cases]
     t0 = time.perf_counter()
     rows = run_cases(cases, seeds, args.workers, presets)
     result: dict = {"rows": rows, "summary": {}}

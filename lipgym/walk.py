@@ -38,6 +38,7 @@ from lipgym.walk_plot import plot_walk
 __all__ = [
     "WalkResult",
     "WalkScenario",
+    "joystick_commands",
     "main",
     "path_length",
     "plot_walk",
@@ -71,6 +72,25 @@ def push_phase_time(config: ControllerConfig, phase: float, step: int = 4) -> fl
     return config.gait.lift_off(step) + 2.0 * phase * config.gait.step_duration
 
 
+def joystick_commands(
+    duration: float,
+    seed: int,
+    vx: tuple[float, float] = (-0.1, 0.5),
+    vy: tuple[float, float] = (-0.2, 0.2),
+    yaw_rate: tuple[float, float] = (-0.5, 0.5),
+    hold: tuple[float, float] = (3.0, 5.0),
+) -> tuple[tuple[float, float, float, float], ...]:
+    """A random joystick over ``duration`` s of walking: a command drawn uniformly within the
+    ranges (m/s, m/s, rad/s) every ``hold`` s (drawn uniformly), the first at 0; for
+    :attr:`WalkScenario.commands` (the same ``seed`` gives the same schedule)."""
+    rng = np.random.default_rng(seed)
+    out, t = [], 0.0
+    while t < duration:
+        out.append((t, *(float(rng.uniform(*r)) for r in (vx, vy, yaw_rate))))
+        t += float(rng.uniform(*hold))
+    return tuple(out)
+
+
 @dataclass(frozen=True)
 class WalkScenario:
     """One walking run.
@@ -88,6 +108,9 @@ class WalkScenario:
         push_duration: the push is a constant force over this window (s).
         step_adjust: online step adjustment on/off (None: the controller's default).
         record: keep time series for plots.
+        commands: command changes during the walk, ``(t, vx, vy, yaw_rate)`` each (walking
+            time in s, increasing; m/s, m/s, rad/s): from ``t`` on the robot follows that
+            command (:func:`joystick_commands` draws a random one).
     """
 
     speed: float = 0.25
@@ -104,9 +127,15 @@ class WalkScenario:
     push_duration: float = 0.1
     step_adjust: bool | None = None
     record: bool = False
+    commands: tuple[tuple[float, float, float, float], ...] = ()
 
     def __post_init__(self) -> None:
         _push_unit(self.push_dir)
+        times = [c[0] for c in self.commands]
+        if any(len(c) != 4 or not all(math.isfinite(x) for x in c) for c in self.commands):
+            raise ValueError("commands must be finite (t, vx, vy, yaw_rate) tuples")
+        if times != sorted(times) or (times and times[0] < 0.0):
+            raise ValueError(f"commands times must be increasing and >= 0 s, got {times}")
         for name in ("duration", "stand", "settle", "push_duration", "init_noise"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
@@ -246,8 +275,11 @@ def simulate_walk(
     frame_every = max(1, round(1.0 / (fps * config.control_dt)))
     n_tick = 0
     wall0 = time.perf_counter()
+    schedule = list(scenario.commands)
     while ctl.time(data) < total - 1e-9:
         t = ctl.time(data)
+        while schedule and not stopped and t >= schedule[0][0] - 1e-9:
+            ctl.set_command(Command(*schedule.pop(0)[1:]), data)
         if not stopped and t >= scenario.duration:
             ctl.stop(data)
             stopped = True

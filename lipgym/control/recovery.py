@@ -74,12 +74,16 @@ from lipgym.gait.footsteps import place
 __all__ = ["RecoveryConfig", "RecoveryDecision", "RecoveryStepper"]
 
 
-def _fade_landing(plan, t: float, k: int) -> int:
+def _fade_landing(plan, t: float, k: int, hold: float = 0.0) -> int:
     """The landing whose transfer a plan rebuilt at ``t`` fades its ZMP offset over: the one in
-    progress while at least half of it is left, else the next (:meth:`GaitPlanner._build`);
-    ``k`` is the current step."""
+    progress while at least half of it is left, else the next, and no sooner than ``hold`` s
+    from ``t`` (the gait's ``correction_hold``; :meth:`GaitPlanner._build`); ``k`` is the
+    current step."""
     left = plan.t_land[k] + plan.transfers[k] - t
-    return k + 1 if t >= plan.t_land[k] and left < 0.5 * plan.transfers[k] else k
+    j = k + 1 if t >= plan.t_land[k] and left < 0.5 * plan.transfers[k] else k
+    while hold > 0.0 and j + 1 < len(plan.t_land) and plan.t_land[j] - t < hold:
+        j += 1
+    return j
 
 
 def _rot(yaw: float) -> NDArray[np.float64]:
@@ -134,7 +138,7 @@ class RecoveryStepper:
         ex = xi[0] - dcm_ref[0] + plan.correction[0] * held  # x_u* without the plan's offset
         ey = xi[1] - dcm_ref[1] + plan.correction[1] * held
         ex, ey = c * ex + s_ * ey, -s_ * ex + c * ey
-        j = _fade_landing(plan, t, k)
+        j = _fade_landing(plan, t, k, gait.correction_hold)
         lever = 1.0 - transfer_value(t - plan.t_land[j], plan.transfers[j], om, gait.transfer)
         over = max(abs(ex) - cfg.ankle_x * lever, abs(ey) - cfg.ankle_y * lever, 0.0)
         if f != k:
@@ -204,7 +208,12 @@ class RecoveryStepper:
         r = _rot(ref_step.yaw)
         out_f = 1.0 if pl[f].side == 0 else -1.0
         rel_f = r.T @ (pl[f].xy - ref_step.xy)
-        box = np.array([[-cfg.reach_backward, cfg.min_width], [cfg.reach_forward, cfg.max_width]])
+        ahead, behind = cfg.reach_forward, cfg.reach_backward
+        if cfg.reach_margin > 0.0:  # room beyond the commanded step (m)
+            advance = planner.command.vx * gait.step_duration
+            ahead = max(ahead, advance + cfg.reach_margin)
+            behind = max(behind, -advance + cfg.reach_margin)
+        box = np.array([[-behind, cfg.min_width], [ahead, cfg.max_width]])
         lo_f = np.array([box[0, 0], box[0, 1] if out_f > 0 else -box[1, 1]]) - rel_f
         hi_f = np.array([box[1, 0], box[1, 1] if out_f > 0 else -box[0, 1]]) - rel_f
         regions = [(lo_f, hi_f)]
@@ -215,8 +224,8 @@ class RecoveryStepper:
                 else (-cfg.max_width, -cfg.cross_width)
             )
             for x_lo, x_hi in (
-                (cfg.cross_clearance, cfg.reach_forward),
-                (-cfg.reach_backward, -cfg.cross_clearance),
+                (cfg.cross_clearance, ahead),
+                (-behind, -cfg.cross_clearance),
             ):
                 regions.append(
                     (np.array([x_lo, inner[0]]) - rel_f, np.array([x_hi, inner[1]]) - rel_f)
@@ -241,7 +250,7 @@ class RecoveryStepper:
         g2 = np.exp(-om * (df + dg))  # s'_{f+1} / s_{f+1}, and the tail's
         s_f = s[f] * g1
         s_g = s[f + 1] * g2
-        j_fade = _fade_landing(plan, t, k)
+        j_fade = _fade_landing(plan, t, k, gait.correction_hold)
         if j_fade < f:
             lever_m = np.full_like(s_f, 1.0 - s[j_fade])
         elif j_fade == f:

@@ -22,6 +22,8 @@ class RecoveryConfig:
         ankle_x, ankle_y: ZMP offset the stance sole may take before any footstep moves.
         deadband: footstep changes smaller than this are not made.
         reach_forward, reach_backward: farthest landing ahead of / behind the foot stepped past.
+        reach_margin: the reach ahead (behind) is at least the commanded step's advance plus
+            this (m), so a fast walk keeps room to step further (0: the fixed reach).
         min_width, max_width: lateral distance of a landing from the foot stepped past, on its
             own side (``min_width`` keeps the feet from crossing).
         cross_over: also allow landings closer in than ``min_width`` — down to
@@ -58,6 +60,7 @@ class RecoveryConfig:
     deadband: float = 0.01
     reach_forward: float = 0.25
     reach_backward: float = 0.25
+    reach_margin: float = 0.0
     min_width: float = 0.12
     max_width: float = 0.40
     cross_over: bool = False
@@ -81,6 +84,7 @@ class RecoveryConfig:
 
     def __post_init__(self) -> None:
         nonneg = ("ankle_x", "ankle_y", "deadband", "reach_forward", "reach_backward")
+        nonneg += ("reach_margin",)
         nonneg += ("min_width", "min_swing_left", "min_time_to_land", "timing_weight")
         nonneg += ("stop_residual", "stop_cost")
         check_fields(

@@ -65,6 +65,10 @@ class GaitConfig:
             (m): a path through that band goes by its corner (:func:`~lipgym.gait.swing.
             keep_out_via`), so a landing close in front of, behind or across the stance foot
             is reached around the stance leg. ``keep_out_length`` 0: straight swings.
+        correction_hold: a replan's ZMP offset (the boundedness correction, eq. 16–18) fades
+            over the first transfer that starts at least this long after the replan (s); 0:
+            over the transfer in progress or the next. A landing that comes sooner then
+            carries the offset on to the next sole, which keeps its leverage on the DCM.
         transfer: ``"cubic"`` or ``"quintic"`` ZMP transfer polynomial in double support.
         horizon_steps: footsteps planned ahead of the current one (the plan ends with a stop).
         g: gravity (m/s²).
@@ -87,6 +91,7 @@ class GaitConfig:
     zmp_offset_x: float = 0.0
     keep_out_length: float = 0.0
     keep_out_width: float = 0.11
+    correction_hold: float = 0.0
     transfer: str = "quintic"
     horizon_steps: int = 8
     g: float = 9.81
@@ -109,6 +114,7 @@ class GaitConfig:
         _check("zmp_offset_x", self.zmp_offset_x, -0.2, 0.2)
         _check("keep_out_length", self.keep_out_length, 0.0, 0.5)
         _check("keep_out_width", self.keep_out_width, 0.0, self.step_width)
+        _check("correction_hold", self.correction_hold, 0.0, 5.0)
         _check("horizon_steps", self.horizon_steps, 2, 100)
         _check("g", self.g, 0.0, 100.0, lo_open=True)
         if self.transfer not in ("cubic", "quintic"):

@@ -203,12 +203,14 @@ class GaitPlanner:
         om = c.omega
         levels, starts, durations, t_begin = self._zmp_nominal()
         # Boundedness-correction basis: a ZMP offset from t that fades out over the transfer in
-        # progress (if at least half of it is left) or else over the next one; held for good
-        # once no transfer is left.
+        # progress (if at least half of it is left) or else over the next one — the first one
+        # starting correction_hold or more after t; held for good once no transfer is left.
         ends = starts + durations
         i = int(np.searchsorted(ends, t, side="right"))
         if i < starts.size and starts[i] < t and ends[i] - t < 0.5 * durations[i]:
             i += 1
+        while c.correction_hold > 0.0 and i < starts.size - 1 and starts[i] - t < c.correction_hold:
+            i += 1  # a landing this soon: the offset is held on across it, onto the next sole
         fade = None
         if i < starts.size:
             a, b = starts[i], ends[i]
