@@ -51,6 +51,7 @@ CASES = (
     Case("forward 0.1 m/s, 60 s", 0.1, 60.0),
     Case("forward 0.25 m/s, 60 s", 0.25, 60.0),
     Case("forward 0.3 m/s, 60 s", 0.3, 60.0),
+    Case("forward 0.5 m/s, 30 s", 0.5, 30.0),
     Case("forward 0.5 m/s, 60 s", 0.5, 60.0),
     Case("turn 0.2 rad/s, 30 s", 0.1, 30.0, yaw_rate=0.2),
     Case("turn 0.4 rad/s, 30 s", 0.1, 30.0, yaw_rate=0.4),
@@ -139,12 +140,18 @@ def acceptance(summary: list[dict]) -> list[tuple[str, str, str, bool]]:
     surv("forward 0.25 m/s, 60 s", 20, "must")
     surv("turn 0.2 rad/s, 30 s", 20, "must")
     surv("forward 0.3 m/s, 60 s", 20, "target")
+    surv("forward 0.5 m/s, 30 s", 18, "target")
     surv("turn 0.4 rad/s, 30 s", 20, "target")
     surv("lateral 0.1 m/s, 30 s", 20, "target")
     surv("forward 0.5 m/s, 60 s", 20, "must")  # the walker's envelope (speed and terrain)
     surv("lateral 0.2 m/s, 30 s", 20, "must")
     surv("turn in place 0.5 rad/s", 20, "must")
     surv("joystick, 60 s", 20, "must")
+    for name, command in (("forward 0.5 m/s, 60 s", 0.5), ("lateral 0.2 m/s, 30 s", 0.2)):
+        if name in by:  # surviving is not enough: the walk reaches its command
+            v = by[name]["mean_speed_mps"]
+            ok = v >= 0.9 * command
+            lines.append(("must", f"{name}: ≥ 90 % of the speed", f"{v:.3f} m/s", ok))
     if "forward 0.3 m/s, 60 s" in by:
         rms = by["forward 0.3 m/s, 60 s"]["com_rms_m"]
         lines.append(("must", "CoM RMS ≤ 1.5 cm at 0.3 m/s", f"{100 * rms:.2f} cm", rms <= 0.015))
