@@ -30,6 +30,7 @@ import numpy as np
 from lipgym.control import DEFAULT_PRESET, controller_preset
 from lipgym.robots import G1, load_model
 from lipgym.walk import WalkScenario, joystick_commands, simulate_walk
+from lipgym.walk_scenario import JOYSTICK_RANGES
 
 
 @dataclass(frozen=True)
@@ -45,7 +46,7 @@ class Case:
 
 
 #: the random joystick's ranges (vx m/s, vy m/s, yaw rate rad/s)
-JOYSTICK = {"vx": (-0.1, 0.5), "vy": (-0.2, 0.2), "yaw_rate": (-0.5, 0.5)}
+JOYSTICK = JOYSTICK_RANGES
 
 CASES = (
     Case("forward 0.1 m/s, 60 s", 0.1, 60.0),

@@ -3,7 +3,8 @@
     python -m lipgym.walk --speed 0.3 [--lateral 0] [--yaw-rate 0] --duration 60 --seed 0
         [--preset classic] [--push-impulse N_s --push-dir x|y|-x|-y|DEG
         (--push-time s | --push-phase P [--push-step K])] [--no-step-adjust]
-        [--json metrics.json] [--video walk.mp4] [--plot walk.png]
+        [--joystick SEED [--joystick-ranges VX0 VX1 VY0 VY1 YAW0 YAW1]]
+        [--json metrics.json] [--video walk.mp4] [--plot walk.png] [--plot-velocity v.png]
 
 The robot starts standing in the crouch (the seed perturbs the joint angles slightly), walks with
 the command for ``--duration`` seconds, then stops and stands for ``--stand`` seconds. A push is
@@ -33,7 +34,14 @@ from lipgym.gait import Command
 from lipgym.metrics import path_length
 from lipgym.render import TrackingRenderer
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
-from lipgym.walk_plot import plot_walk
+from lipgym.walk_plot import plot_velocity, plot_walk
+from lipgym.walk_scenario import (
+    JOYSTICK_RANGES,
+    WalkScenario,
+    joystick_commands,
+    push_phase_time,
+    push_unit,
+)
 
 __all__ = [
     "WalkResult",
@@ -45,103 +53,6 @@ __all__ = [
     "push_phase_time",
     "simulate_walk",
 ]
-
-PUSH_DIRS = {"x": (1.0, 0.0), "-x": (-1.0, 0.0), "y": (0.0, 1.0), "-y": (0.0, -1.0)}
-
-
-def _push_unit(push_dir: str) -> tuple[float, float]:
-    """The world-frame unit vector of ``push_dir``: an axis name or an angle in degrees."""
-    if push_dir in PUSH_DIRS:
-        return PUSH_DIRS[push_dir]
-    try:
-        deg = float(push_dir)
-    except ValueError:
-        deg = math.nan
-    if not math.isfinite(deg):
-        raise ValueError(
-            f"push_dir must be one of {sorted(PUSH_DIRS)} or an angle in degrees, got {push_dir!r}"
-        )
-    return math.cos(math.radians(deg)), math.sin(math.radians(deg))
-
-
-def push_phase_time(config: ControllerConfig, phase: float, step: int = 4) -> float:
-    """Walking time (s) at the fraction ``phase`` in [0, 1) of the stride (two steps) from step
-    ``step``'s lift-off (1: the first swing), as the push benchmark draws its starts."""
-    if not (math.isfinite(phase) and 0.0 <= phase < 1.0):
-        raise ValueError(f"push_phase must be in [0, 1), got {phase}")
-    return config.gait.lift_off(step) + 2.0 * phase * config.gait.step_duration
-
-
-def joystick_commands(
-    duration: float,
-    seed: int,
-    vx: tuple[float, float] = (-0.1, 0.5),
-    vy: tuple[float, float] = (-0.2, 0.2),
-    yaw_rate: tuple[float, float] = (-0.5, 0.5),
-    hold: tuple[float, float] = (3.0, 5.0),
-) -> tuple[tuple[float, float, float, float], ...]:
-    """A random joystick over ``duration`` s of walking: a command drawn uniformly within the
-    ranges (m/s, m/s, rad/s) every ``hold`` s (drawn uniformly), the first at 0; for
-    :attr:`WalkScenario.commands` (the same ``seed`` gives the same schedule)."""
-    rng = np.random.default_rng(seed)
-    out, t = [], 0.0
-    while t < duration:
-        out.append((t, *(float(rng.uniform(*r)) for r in (vx, vy, yaw_rate))))
-        t += float(rng.uniform(*hold))
-    return tuple(out)
-
-
-@dataclass(frozen=True)
-class WalkScenario:
-    """One walking run.
-
-    Attributes:
-        speed, lateral, yaw_rate: the command (m/s, m/s, rad/s).
-        duration: walking time before the stop (s).
-        stand: standing time after the stop is commanded (s).
-        seed: perturbs the initial joint angles and velocities.
-        init_noise: size of that perturbation (rad, rad/s).
-        settle: standing time before walking starts (s).
-        push_impulse: impulse at the pelvis (N·s), 0 for none.
-        push_dir: "x", "-x", "y", "-y" (world frame) or an angle in degrees from x.
-        push_time: walking time at which the push starts (s).
-        push_duration: the push is a constant force over this window (s).
-        step_adjust: online step adjustment on/off (None: the controller's default).
-        record: keep time series for plots.
-        commands: command changes during the walk, ``(t, vx, vy, yaw_rate)`` each (walking
-            time in s, increasing; m/s, m/s, rad/s): from ``t`` on the robot follows that
-            command (:func:`joystick_commands` draws a random one).
-    """
-
-    speed: float = 0.25
-    lateral: float = 0.0
-    yaw_rate: float = 0.0
-    duration: float = 10.0
-    stand: float = 2.0
-    seed: int = 0
-    init_noise: float = 0.01
-    settle: float = 0.3
-    push_impulse: float = 0.0
-    push_dir: str = "x"
-    push_time: float = 3.0
-    push_duration: float = 0.1
-    step_adjust: bool | None = None
-    record: bool = False
-    commands: tuple[tuple[float, float, float, float], ...] = ()
-
-    def __post_init__(self) -> None:
-        _push_unit(self.push_dir)
-        times = [c[0] for c in self.commands]
-        if any(len(c) != 4 or not all(math.isfinite(x) for x in c) for c in self.commands):
-            raise ValueError("commands must be finite (t, vx, vy, yaw_rate) tuples")
-        if times != sorted(times) or (times and times[0] < 0.0):
-            raise ValueError(f"commands times must be increasing and >= 0 s, got {times}")
-        for name in ("duration", "stand", "settle", "push_duration", "init_noise"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"{name} must be finite and >= 0, got {v}")
-        if not (math.isfinite(self.push_impulse) and self.push_impulse >= 0):
-            raise ValueError(f"push_impulse must be finite and >= 0 N·s, got {self.push_impulse}")
 
 
 @dataclass
@@ -252,7 +163,7 @@ def simulate_walk(
     start = np.array(data.subtree_com[robot.pelvis_id][:2])  # for a run too short to smooth
     dt_phys = model.opt.timestep
     push_force = np.zeros(6)
-    dx, dy = _push_unit(scenario.push_dir)
+    dx, dy = push_unit(scenario.push_dir)
     if scenario.push_impulse > 0 and scenario.push_duration > 0:
         f = scenario.push_impulse / scenario.push_duration
         push_force[:2] = (f * dx, f * dy)
@@ -266,6 +177,7 @@ def simulate_walk(
     limits = np.concatenate([leg.torque_limits for leg in robot.legs])
     leg_dofs = robot.leg_dof_adr
     keys = ("t", "com", "com_ref", "zmp", "zmp_ref", "zmp_des", "dcm", "dcm_ref", "contact", "next")
+    keys += ("cmd", "com_vel", "heading")
     series: dict[str, list] = {k: [] for k in keys}
     feet_log: list = []
     com_path: list = []
@@ -276,10 +188,12 @@ def simulate_walk(
     n_tick = 0
     wall0 = time.perf_counter()
     schedule = list(scenario.commands)
+    command = (scenario.speed, scenario.lateral, scenario.yaw_rate)
     while ctl.time(data) < total - 1e-9:
         t = ctl.time(data)
         while schedule and not stopped and t >= schedule[0][0] - 1e-9:
-            ctl.set_command(Command(*schedule.pop(0)[1:]), data)
+            command = schedule.pop(0)[1:]
+            ctl.set_command(Command(*command), data)
         if not stopped and t >= scenario.duration:
             ctl.stop(data)
             stopped = True
@@ -317,6 +231,10 @@ def simulate_walk(
             series["dcm_ref"].append(out.ref.dcm.copy())
             series["contact"].append(out.contacts.fz > 20.0)
             series["next"].append(out.ref.next_footsteps[:, :2].copy())
+            series["cmd"].append((0.0, 0.0, 0.0) if stopped else command)
+            series["com_vel"].append(out.com_vel[:2].copy())
+            rot = data.xmat[robot.pelvis_id]
+            series["heading"].append(math.atan2(rot[3], rot[0]))  # pelvis yaw (rad)
             feet_log.append(out.ref.feet[:, :3].copy())
         if video_frames is not None and renderer is not None and n_tick % frame_every == 0:
             video_frames.append(renderer.render(data))
@@ -408,6 +326,22 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--json", help="write the metrics to this JSON file")
     p.add_argument("--video", help="write an mp4 (offscreen; MUJOCO_GL=egl)")
     p.add_argument("--plot", help="write a PNG of ZMP/CoM tracking and the footprints")
+    p.add_argument(
+        "--joystick",
+        type=int,
+        metavar="SEED",
+        help="a random joystick instead of the fixed command: vx, vy, yaw rate redrawn every "
+        "3–5 s within --joystick-ranges (joystick_commands, seeded)",
+    )
+    p.add_argument(
+        "--joystick-ranges",
+        type=float,
+        nargs=6,
+        default=tuple(x for r in JOYSTICK_RANGES.values() for x in r),
+        metavar=("VX0", "VX1", "VY0", "VY1", "YAW0", "YAW1"),
+        help="the joystick's ranges (m/s, m/s, rad/s)",
+    )
+    p.add_argument("--plot-velocity", help="write a PNG of the velocity against the command")
     args = p.parse_args(argv)
     step_adjust = False if args.no_step_adjust else (True if args.step_adjust else None)
     try:
@@ -418,7 +352,13 @@ def main(argv: list[str] | None = None) -> dict:
         push_time = args.push_time
         if args.push_phase is not None:
             push_time = push_phase_time(config, args.push_phase, args.push_step)
-        _push_unit(args.push_dir)
+        push_unit(args.push_dir)
+        commands = ()
+        if args.joystick is not None:
+            r = args.joystick_ranges
+            commands = joystick_commands(
+                args.duration, args.joystick, vx=r[0:2], vy=r[2:4], yaw_rate=r[4:6]
+            )
     except ValueError as e:  # ConfigError is one too
         p.error(str(e))
     scenario = WalkScenario(
@@ -432,7 +372,8 @@ def main(argv: list[str] | None = None) -> dict:
         push_dir=args.push_dir,
         push_time=push_time,
         step_adjust=step_adjust,
-        record=bool(args.plot),
+        record=bool(args.plot or args.plot_velocity),
+        commands=commands,
     )
     robot = load_model(G1)
     frames: list | None = None
@@ -449,6 +390,8 @@ def main(argv: list[str] | None = None) -> dict:
             json.dump(metrics, fh, indent=2)
     if args.plot:
         plot_walk(result, args.plot)
+    if args.plot_velocity:
+        plot_velocity(result, args.plot_velocity, 2.0 * config.gait.step_duration)
     if args.video and frames:
         import imageio.v3 as iio
 

@@ -1,4 +1,5 @@
-"""The figure of one walk (:func:`plot_walk`): tracking, the DCM, touchdowns and footsteps.
+"""The figures of one walk: tracking, the DCM, touchdowns and footsteps (:func:`plot_walk`), and
+the velocity against the command (:func:`plot_velocity`, e.g. over a random joystick).
 
 What a push recovery looks like at a glance: the measured and the planned DCM (the plan is
 re-anchored on the measured state whenever the recovery changes the footsteps, so the two meet
@@ -15,7 +16,7 @@ import numpy as np
 if TYPE_CHECKING:
     from lipgym.walk import WalkResult
 
-__all__ = ["plot_walk"]
+__all__ = ["plot_velocity", "plot_walk", "stride_velocity"]
 
 _FOOT_COLOURS = ("tab:green", "tab:purple")  # left, right
 
@@ -135,5 +136,51 @@ def plot_walk(result: WalkResult, path: str) -> None:
         + (f", push {result.push_delivered_Ns:.1f} N·s" if push.size else "")
         + (f", fell at {result.fall_time_s:.1f} s" if result.fell else "")
     )
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def stride_velocity(result: WalkResult, window: float) -> dict[str, np.ndarray]:
+    """The walk's velocity in the pelvis heading frame, averaged over ``window`` s (a stride:
+    the sway cancels), from a recorded result: ``t`` (s), ``vx``, ``vy`` (m/s) and ``yaw_rate``
+    (rad/s), each centred on its window, beside the command in effect (``cmd``, (n, 3))."""
+    s = result.series
+    t, vel, heading = s["t"], s["com_vel"], np.unwrap(s["heading"])
+    n = max(1, round(window / float(np.median(np.diff(t))))) if len(t) > 1 else 1
+    kernel = np.ones(n) / n
+    c, sn = np.cos(heading), np.sin(heading)
+    vx = np.convolve(c * vel[:, 0] + sn * vel[:, 1], kernel, mode="same")
+    vy = np.convolve(-sn * vel[:, 0] + c * vel[:, 1], kernel, mode="same")
+    yaw_rate = np.convolve(np.gradient(heading, t), kernel, mode="same")
+    return {"t": t, "vx": vx, "vy": vy, "yaw_rate": yaw_rate, "cmd": s["cmd"]}
+
+
+def plot_velocity(result: WalkResult, path: str, window: float) -> None:
+    """Write the commanded and the measured (``window``-averaged, heading frame) forward and
+    lateral speed and yaw rate of a recorded walk to ``path`` (PNG)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not result.series:
+        raise ValueError("plot_velocity needs a result recorded with WalkScenario(record=True)")
+    v = stride_velocity(result, window)
+    fig, axes = plt.subplots(3, 1, figsize=(11, 7), sharex=True, constrained_layout=True)
+    names = (("vx", "forward (m/s)"), ("vy", "lateral (m/s)"), ("yaw_rate", "yaw rate (rad/s)"))
+    for i, (ax, (key, label)) in enumerate(zip(axes, names, strict=True)):
+        ax.step(v["t"], v["cmd"][:, i], where="post", color="k", lw=1.5, label="command")
+        ax.plot(v["t"], v[key], color="tab:blue", lw=1.2, label=f"measured ({window:.2f} s mean)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    if result.fell:
+        for ax in axes:
+            ax.axvline(result.fall_time_s, color="tab:red", lw=1.5, label="fall")
+    axes[0].legend(loc="upper left", fontsize=8)
+    axes[-1].set_xlabel("time (s)")
+    title = "velocity tracking"
+    if result.fell:
+        title += f" (fell at {result.fall_time_s:.1f} s)"
+    fig.suptitle(title)
     fig.savefig(path, dpi=100)
     plt.close(fig)

@@ -88,3 +88,20 @@ def test_a_walk_follows_its_command_schedule():
     t, com = np.asarray(res.series["t"]), np.asarray(res.series["com"])
     assert np.ptp(com[t < 1.5, 0]) < 0.05
     assert com[-1, 0] - com[t < 1.5, 0][-1] > 0.3
+
+
+def test_stride_velocity_follows_a_turning_walk_and_the_cli_plots_it(tmp_path):
+    from lipgym.walk import main
+    from lipgym.walk_plot import stride_velocity
+
+    # 0.2 m/s while turning at 0.3 rad/s: in the heading frame the speed is forward
+    res = simulate_walk(WalkScenario(speed=0.2, yaw_rate=0.3, duration=8.0, record=True))
+    v = stride_velocity(res, 0.98)
+    steady = (v["t"] > 3.0) & (v["t"] < 7.5)
+    assert np.mean(v["vx"][steady]) == pytest.approx(0.2, abs=0.03)
+    assert abs(np.mean(v["vy"][steady])) < 0.03
+    assert np.mean(v["yaw_rate"][steady]) == pytest.approx(0.3, abs=0.05)
+    np.testing.assert_allclose(v["cmd"][steady], [[0.2, 0.0, 0.3]] * int(steady.sum()))
+    png = tmp_path / "v.png"
+    main(["--joystick", "1", "--duration", "3", "--stand", "0.5", "--plot-velocity", str(png)])
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
