@@ -5,8 +5,9 @@
 
 Every run starts standing in the crouch (the seed perturbs the initial joint state), walks with
 the command for the scenario's duration, then stops and stands for 2 s; a run survives if it
-never falls; the joystick case redraws the command every 3–5 s within :data:`JOYSTICK`
-(:func:`lipgym.walk.joystick_commands`, each seed its own schedule). The table gives, per
+never falls; the joystick case redraws the command every 3–5 s within
+:data:`lipgym.walk_scenario.JOYSTICK_RANGES` (:func:`lipgym.walk.joystick_commands`, each seed
+its own schedule). The table gives, per
 scenario, survivals over seeds and the means of the metrics of :class:`lipgym.walk.WalkResult`;
 the acceptance lines check them against the issue's figures.
 ``--push`` adds the push-recovery sweep of ``benchmarks/bench_push.py``. ``--presets`` runs every
@@ -42,11 +43,8 @@ class Case:
     duration: float
     lateral: float = 0.0
     yaw_rate: float = 0.0
-    joystick: bool = False  # a random command every 3–5 s within JOYSTICK (the seed's own)
+    joystick: bool = False  # a random command every 3–5 s within JOYSTICK_RANGES (the seed's own)
 
-
-#: the random joystick's ranges (vx m/s, vy m/s, yaw rate rad/s)
-JOYSTICK = JOYSTICK_RANGES
 
 CASES = (
     Case("forward 0.1 m/s, 60 s", 0.1, 60.0),
@@ -79,7 +77,7 @@ def _run(args: tuple[Case, int, str]) -> dict:
         duration=case.duration,
         stand=2.0,
         seed=seed,
-        commands=joystick_commands(case.duration, seed, **JOYSTICK) if case.joystick else (),
+        commands=joystick_commands(case.duration, seed, **JOYSTICK_RANGES) if case.joystick else (),
     )
     res = simulate_walk(scenario, _ROBOT, controller_preset(preset))
     return {"case": case.name, "seed": seed, "preset": preset, **res.metrics()}

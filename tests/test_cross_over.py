@@ -207,5 +207,5 @@ def test_a_landing_across_the_stance_foot_catches_an_inward_push():
             feet = res.series["feet"]
             t = np.asarray(res.series["t"])
             after = (t > push) & (t < push + 0.6)
-            gap = feet[after, 0, 1] - feet[after, 1, 1]  # left minus right foot y (m)
-            assert gap.min() < 0.0  # the left foot lands across the right foot's line
+            gap = feet[after, 0, 1] - feet[after, 1, 1]  # planned left minus right foot y (m)
+            assert gap.min() < 0.0  # the left foot is sent across the right foot's line

@@ -61,6 +61,11 @@ CLASSIC_PRESET = "classic"
 
 _STEP_ADJUST = StepAdjustConfig(enabled=True)
 _STEP_TIMING = dataclasses.replace(_STEP_ADJUST, step_timing=True, timing_lateral=False)
+_QUICK_RECOVERY = ControllerConfig(
+    recovery=RecoveryConfig(enabled=True, min_single_support=0.25),
+    stabilizer=StabilizerConfig(dcm_gain=4.0),
+    gait=GaitConfig(single_support=0.45, double_support=0.04),
+)
 
 #: preset name → the controller's config (see the module docstring's table)
 CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
@@ -73,15 +78,11 @@ CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
     "recovery": ControllerConfig(
         recovery=RecoveryConfig(enabled=True), stabilizer=StabilizerConfig(dcm_gain=4.0)
     ),
-    "quick-recovery": ControllerConfig(
-        recovery=RecoveryConfig(enabled=True, min_single_support=0.25),
-        stabilizer=StabilizerConfig(dcm_gain=4.0),
-        gait=GaitConfig(single_support=0.45, double_support=0.04),
-    ),
-    "cross-over": ControllerConfig(
-        recovery=RecoveryConfig(enabled=True, min_single_support=0.25, cross_over=True),
-        stabilizer=StabilizerConfig(dcm_gain=4.0),
-        gait=GaitConfig(single_support=0.45, double_support=0.04, keep_out_length=0.14),
+    "quick-recovery": _QUICK_RECOVERY,
+    "cross-over": dataclasses.replace(
+        _QUICK_RECOVERY,
+        recovery=dataclasses.replace(_QUICK_RECOVERY.recovery, cross_over=True),
+        gait=dataclasses.replace(_QUICK_RECOVERY.gait, keep_out_length=0.14),
     ),
 }
 

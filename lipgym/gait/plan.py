@@ -101,18 +101,25 @@ class GaitPlanner:
         k = len(self._placements)
         t_lift = self._lift_time(k)
         t_land = t_lift + self.config.single_support
-        start = self._placements[k - 2]
         c = self.config
         self._placements.append(step)
         self._t_lift.append(t_lift)
         self._t_land.append(t_land)
         self._transfers.append(c.double_support)
-        self._swings.append(
-            SwingTrajectory.between(
-                start.pose, step.pose, t_lift, t_land, c.swing_height, c.touchdown_depth
-            )
+        self._swings.append(self._swing_from_rest(k, c.swing_height, c.touchdown_depth))
+
+    def _swing_from_rest(self, j: int, height: float, depth: float) -> SwingTrajectory:
+        """The swing of placement ``j`` from rest at ``p_{j−2}`` on its lift-off to rest on
+        ``p_j`` at its landing, routed around the stance foot (:meth:`_routed`)."""
+        sw = SwingTrajectory.between(
+            self._placements[j - 2].pose,
+            self._placements[j].pose,
+            self._t_lift[j],
+            self._t_land[j],
+            height,
+            depth,
         )
-        self._swings[k] = self._routed(k, self._swings[k], t_lift)
+        return self._routed(j, sw, sw.t_lift)
 
     def _routed(self, j: int, sw: SwingTrajectory, t: float) -> SwingTrajectory:
         """Swing ``sw`` of placement ``j`` from ``t`` on, through the corner of the stance
@@ -346,15 +353,7 @@ class GaitPlanner:
             self._t_land[j] += shift
             sw = self._swings[j]
             if sw is not None:
-                sw = SwingTrajectory.between(
-                    self._placements[j - 2].pose,
-                    self._placements[j].pose,
-                    self._t_lift[j],
-                    self._t_land[j],
-                    sw.height,
-                    sw.depth,
-                )
-                self._swings[j] = self._routed(j, sw, sw.t_lift)
+                self._swings[j] = self._swing_from_rest(j, sw.height, sw.depth)
 
     def set_single_support(self, index: int, duration: float, t: float) -> None:
         """Give placement ``index``, not lifted yet at ``t``, a single support of ``duration`` (s):
@@ -386,13 +385,4 @@ class GaitPlanner:
             if self._t_lift[j] <= t:
                 self._swings[j] = self._routed(j, sw.retarget(t, self._placements[j].pose), t)
             else:
-                start = self._placements[j - 2]
-                sw = SwingTrajectory.between(
-                    start.pose,
-                    self._placements[j].pose,
-                    self._t_lift[j],
-                    self._t_land[j],
-                    sw.height,
-                    sw.depth,
-                )
-                self._swings[j] = self._routed(j, sw, sw.t_lift)
+                self._swings[j] = self._swing_from_rest(j, sw.height, sw.depth)
