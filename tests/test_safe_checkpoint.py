@@ -172,3 +172,28 @@ def test_the_shipped_checkpoints_hold_no_pickle_and_evaluate_as_before():
     # recorded; every other agent acts on the controller its config names, as then
     assert [r["agent"] for r in got] == [r["agent"] for r in ref["results"]]
     assert got[1:] == ref["results"][1:] and got[0]["agent"] == "plan-only"
+
+
+def test_a_save_cut_short_leaves_no_zip_without_its_companions(tmp_path, monkeypatch):
+    # the zip is written last: a run killed while saving leaves the previous checkpoint the
+    # newest one, never a zip whose VecNormalize is missing (what a resume would refuse)
+    from agents.training import checkpoints
+
+    class _Norm:
+        def save(self, path):
+            Path(path).write_bytes(b"norm")
+
+    class _Model:
+        def get_vec_normalize_env(self):
+            return _Norm()
+
+        def save(self, path):
+            raise KeyboardInterrupt  # killed while writing the model
+
+    written = []
+    monkeypatch.setattr(checkpoints, "write_safe", lambda model, path: written.append(path))
+    with pytest.raises(KeyboardInterrupt):
+        checkpoints.save_checkpoint(_Model(), tmp_path / "step_128.zip")
+    assert (tmp_path / "step_128_vecnormalize.pkl").read_bytes() == b"norm"
+    assert written == [tmp_path / "step_128.zip"]  # the safe files before the zip too
+    assert not (tmp_path / "step_128.zip").exists()

@@ -68,7 +68,9 @@ def atomic_write_json(path: str | Path, obj: Any) -> None:
 
 def save_checkpoint(model: BaseAlgorithm, path: str | Path) -> tuple[Path, Path | None]:
     """Save ``model`` to ``path`` (.zip), its VecNormalize beside it and the pickle-free safe
-    files (:mod:`agents.training.safe_checkpoint`), each atomically."""
+    files (:mod:`agents.training.safe_checkpoint`), each atomically. The zip is written last,
+    so a run killed while saving never leaves a zip without its companions (a resume takes
+    the newest zip)."""
     path = Path(path)
     if path.suffix != ".zip":
         path = path.with_suffix(".zip")
@@ -78,13 +80,13 @@ def save_checkpoint(model: BaseAlgorithm, path: str | Path) -> tuple[Path, Path 
         if os.path.exists(tmp + ".zip"):
             os.replace(tmp + ".zip", tmp)
 
-    _atomic(path, write_model)
     venv = model.get_vec_normalize_env()
     norm_path = None
     if venv is not None:
         norm_path = path.with_name(path.stem + "_vecnormalize.pkl")
         _atomic(norm_path, venv.save)
     write_safe(model, path)  # the pickle-free copy evaluation loads (safe_checkpoint)
+    _atomic(path, write_model)
     return path, norm_path
 
 
