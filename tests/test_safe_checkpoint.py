@@ -151,7 +151,7 @@ def test_convert_writes_the_safe_files_of_a_trusted_run(trained_run, tmp_path):
 
 
 def test_the_shipped_checkpoints_hold_no_pickle_and_evaluate_as_before():
-    """The shipped checkpoints are in the safe format only, and evaluate exactly as their SB3
+    """The shipped checkpoints are in the safe format only, and evaluate as their SB3
     zips did (tests/data/shipped_reference.json, recorded from the zips before conversion)."""
     shipped = sorted((ROOT / "checkpoints").rglob("config.json"))
     assert shipped
@@ -171,7 +171,13 @@ def test_the_shipped_checkpoints_hold_no_pickle_and_evaluate_as_before():
     # the reference's plan-only walked on the classic controller, registered when it was
     # recorded; every other agent acts on the controller its config names, as then
     assert [r["agent"] for r in got] == [r["agent"] for r in ref["results"]]
-    assert got[1:] == ref["results"][1:] and got[0]["agent"] == "plan-only"
+    # exact on the machine that recorded it; elsewhere torch's CPU kernels may round the policy
+    # differently in the last bit, and 150 steps carry that to ~1e-12 (a wrong load is ~1e-2)
+    assert got[0]["agent"] == "plan-only"
+    for g, r in zip(got[1:], ref["results"][1:], strict=True):
+        assert (g["agent"], g["scenario"]) == (r["agent"], r["scenario"])
+        numbers = {k: v for k, v in r.items() if k not in ("agent", "scenario")}
+        assert {k: g[k] for k in numbers} == pytest.approx(numbers, rel=1e-9, abs=1e-12), g["agent"]
 
 
 def test_a_save_cut_short_leaves_no_zip_without_its_companions(tmp_path, monkeypatch):
