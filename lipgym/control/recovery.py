@@ -179,6 +179,9 @@ class RecoveryStepper:
             dcm_ref = plan.reference(t).dcm
         if self._quiet(plan, t, k, f, xi, dcm_ref, om):
             return False
+        # eq. 16 on the footsteps' ZMP alone: the plan's x_u* lies below it by the swinging
+        # leg's share (gait.swing_zmp_gain), so the measured ξ is compared with it raised by that
+        xi = xi + plan.swing_divergent(t)
         pl = plan.placements
         z = [self._zmp_point(p) for p in pl]
         # s_j of every landing after the current support c = k − 1

@@ -69,6 +69,10 @@ class GaitConfig:
             over the first transfer that starts at least this long after the replan (s); 0:
             over the transfer in progress or the next. A landing that comes sooner then
             carries the offset on to the next sole, which keeps its leverage on the DCM.
+        swing_zmp_gain: the swinging leg's ZMP term per unit of swing-foot acceleration (s²,
+            :mod:`lipgym.gait.swing_zmp`): the CoM plan is the bounded solution for the ZMP
+            reference minus this times the planned swing-foot acceleration, so the multibody
+            ZMP stays on the reference (eq. 19). 0: the plain LIP plan.
         transfer: ``"cubic"`` or ``"quintic"`` ZMP transfer polynomial in double support.
         horizon_steps: footsteps planned ahead of the current one (the plan ends with a stop).
         g: gravity (m/s²).
@@ -92,6 +96,7 @@ class GaitConfig:
     keep_out_length: float = 0.0
     keep_out_width: float = 0.11
     correction_hold: float = 0.0
+    swing_zmp_gain: float = 0.0
     transfer: str = "quintic"
     horizon_steps: int = 8
     g: float = 9.81
@@ -115,6 +120,7 @@ class GaitConfig:
         _check("keep_out_length", self.keep_out_length, 0.0, 0.5)
         _check("keep_out_width", self.keep_out_width, 0.0, self.step_width)
         _check("correction_hold", self.correction_hold, 0.0, 5.0)
+        _check("swing_zmp_gain", self.swing_zmp_gain, 0.0, 0.05)
         _check("horizon_steps", self.horizon_steps, 2, 100)
         _check("g", self.g, 0.0, 100.0, lo_open=True)
         if self.transfer not in ("cubic", "quintic"):

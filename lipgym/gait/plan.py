@@ -34,6 +34,7 @@ from numpy.typing import NDArray
 from lipgym.gait.config import Command, GaitConfig
 from lipgym.gait.footsteps import LEFT, Footstep, next_footstep, place, stance_path_pose
 from lipgym.gait.swing import SwingTrajectory, keep_out_via
+from lipgym.gait.swing_zmp import swing_zmp_term
 from lipgym.gait.walking_plan import GaitReference, WalkingPlan
 from lipgym.lip import BoundedCoM, PiecewisePolynomial, boundedness_constraint
 
@@ -229,19 +230,23 @@ class GaitPlanner:
                 basis = basis.restrict(t)
         else:
             basis = PiecewisePolynomial.constant(1.0, t0=t)
-        zmps, coms = [], []
+        zmps, coms, swing_terms = [], [], []
         corr = np.zeros(2)
         unit = boundedness_constraint(basis, om)  # x_u*(t), eq. (16), per unit correction
+        swing = swing_zmp_term(self._swings, t, c.swing_zmp_gain) if c.swing_zmp_gain else None
         for axis in (0, 1):
             nominal = PiecewisePolynomial.from_levels(
                 levels[:, axis], starts, durations, t0=min(t_begin, t), kind=c.transfer
             ).restrict(t)
+            # the LIP's input: the ZMP reference less the swinging leg's share (eq. 19)
+            lip = nominal if swing is None else nominal - swing[axis]
             xi = pos[axis] + vel[axis] / om
-            base = boundedness_constraint(nominal, om)  # x_u*(t) of the nominal ZMP
+            base = boundedness_constraint(lip, om)  # x_u*(t) of the nominal ZMP
             corr[axis] = (xi - base) / unit
-            zmp = nominal + corr[axis] * basis
-            zmps.append(zmp)
-            coms.append(BoundedCoM(zmp, om, com0=float(pos[axis])))
+            zmps.append(nominal + corr[axis] * basis)
+            coms.append(BoundedCoM(lip + corr[axis] * basis, om, com0=float(pos[axis])))
+            if swing is not None:
+                swing_terms.append(BoundedCoM(swing[axis], om, xs0=0.0))
         plan = WalkingPlan(
             t_start=t,
             zmp=(zmps[0], zmps[1]),
@@ -258,6 +263,7 @@ class GaitPlanner:
             correction=corr,
             first_index=self._first_index,
             correction_fade=fade,
+            swing_term=(swing_terms[0], swing_terms[1]) if swing_terms else None,
         )
         return plan
 

@@ -78,6 +78,8 @@ class WalkingPlan:
         correction_fade: the transfer ``(start, end)`` (s) over which that correction (a ZMP
             offset of the support at ``t_start``) fades out; None: it is held for good.
         first_index: global index of ``placements[0]``.
+        swing_term: per axis, the bounded response to the swinging leg's ZMP term the CoM
+            plan compensates (:mod:`lipgym.gait.swing_zmp`); None without it.
     """
 
     t_start: float
@@ -95,6 +97,16 @@ class WalkingPlan:
     correction: NDArray[np.float64] = field(default_factory=lambda: np.zeros(2))
     first_index: int = 0
     correction_fade: tuple[float, float] | None = None
+    swing_term: tuple[BoundedCoM, BoundedCoM] | None = None
+
+    def swing_divergent(self, t: float) -> NDArray[np.float64]:
+        """(2,) the divergent component (m) of the swinging leg's ZMP term at ``t``: what the
+        plan's ``x_u*`` is below that of its footsteps' ZMP alone (zeros without the term)."""
+        if self.swing_term is None:
+            return np.zeros(2)
+        return np.array(
+            [float(self.swing_term[0].divergent(t)), float(self.swing_term[1].divergent(t))]
+        )
 
     def _step_at(self, t: float) -> int:
         """Index of the last placement lifted at or before ``t`` (the current step), ≥ 1."""

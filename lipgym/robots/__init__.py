@@ -18,6 +18,7 @@ from lipgym.robots.model import (
     solve_crouch,
 )
 from lipgym.robots.spec import LEGS, RobotSpec, SoleFrame, sole_frame_from_spheres
+from lipgym.robots.swing_gain import leg_body_ids, swing_zmp_gain
 
 __all__ = [
     "ENV_VAR",
@@ -32,9 +33,11 @@ __all__ = [
     "apply_gains",
     "find_menagerie",
     "foot_tilt",
+    "leg_body_ids",
     "load_model",
     "reset_to_crouch",
     "resolve_mjcf",
     "sole_frame_from_spheres",
     "solve_crouch",
+    "swing_zmp_gain",
 ]
