@@ -1,7 +1,7 @@
 """Acceptance benchmark of the plan-only walking controller (flat ground, many seeds).
 
     python benchmarks/bench_walk.py [--seeds 20] [--workers 2] [--quick] [--json out.json]
-        [--push] [--only NAME ...] [--presets quick-recovery,cross-over]
+        [--push] [--only NAME ...] [--presets stance-yaw,sidestep]
 
 Every run starts standing in the crouch (the seed perturbs the initial joint state), walks with
 the command for the scenario's duration, then stops and stands for 2 s; a run survives if it

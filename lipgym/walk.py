@@ -11,7 +11,7 @@ the command for ``--duration`` seconds, then stops and stands for ``--stand`` se
 one constant force at the pelvis for 0.1 s; ``--push-phase P`` starts it at the fraction ``P`` of
 the stride from the lift-off of step ``--push-step`` (default 4; the push benchmark's phase),
 ``--push-dir`` takes a direction in degrees from the forward axis (counter-clockwise) or one of
-the axes. ``--preset`` picks the controller (default: the registered ``cross-over``).
+the axes. ``--preset`` picks the controller (default: the registered ``sidestep``).
 """
 
 from __future__ import annotations

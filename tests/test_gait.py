@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import math
 
@@ -233,3 +234,26 @@ def test_bad_config():
         GaitConfig(transfer="septic")
     with pytest.raises(ValueError, match="vx"):
         Command(vx=float("nan"))
+
+
+def test_lateral_speed_and_turning_rate_ramp_by_the_change_limits():
+    cfg = dataclasses.replace(CFG, max_lateral_change=0.1, max_turn_change=0.2)
+    steps = [Footstep(RIGHT, 0.0, -0.1, 0.0, PathPose(0.0, 0.0, 0.0))]
+    for _ in range(4):
+        steps.append(next_footstep(steps[-1], Command(0.0, 0.2, 0.5), cfg))
+    assert [round(s.lateral, 12) for s in steps[1:]] == [0.1, 0.2, 0.2, 0.2]
+    assert [round(s.turn, 12) for s in steps[1:]] == [0.2, 0.4, 0.5, 0.5]
+    yaws = np.diff([s.yaw for s in steps])
+    want = np.minimum(np.array([0.2, 0.4, 0.5, 0.5]) * cfg.step_duration, cfg.max_step_yaw)
+    assert np.allclose(yaws, want)
+    # a reversal passes through the limits step by step, and a stop keeps them
+    back = [steps[-1]]
+    for _ in range(3):
+        back.append(next_footstep(back[-1], Command(0.0, -0.05, -0.2), cfg))
+    assert [round(s.lateral, 12) for s in back[1:]] == [0.1, 0.0, -0.05]
+    assert [round(s.turn, 12) for s in back[1:]] == [0.3, 0.1, -0.1]
+    # without limits the command applies at once (the default)
+    now = next_footstep(steps[0], Command(0.0, 0.2, 0.5), CFG)
+    assert now.lateral == 0.2 and now.turn == 0.5
+    with pytest.raises(ValueError, match="max_lateral_change"):
+        GaitConfig(max_lateral_change=-0.1)

@@ -174,8 +174,9 @@ def legend_below(fig, ax, max_columns: int = 3, fontsize: float = 8) -> None:
 
 def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
     """``push_survival.png`` (survival vs impulse per agent, one panel per push scenario) and
-    ``speed_tracking.png`` (achieved speed and velocity error per commanded speed), for the
-    scenarios that ran; agents by :func:`short_label`, legends below the panels."""
+    ``speed_tracking.png`` (per commanded speed: the speed reached, the stride velocity error,
+    survival with its 95 % interval, CoM RMS against the plan and the cost of transport), for
+    the scenarios that ran; agents by :func:`short_label`, legends below the panels."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -214,20 +215,30 @@ def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
         plt.close(fig)
     speed = [r for r in report["results"] if re.fullmatch(r"speed-[\d.]+", r["scenario"])]
     if speed:
-        fig, axes = plt.subplots(1, 2, figsize=(10, 3.6))
-        a1, a2 = axes
+        fig, axes = plt.subplots(2, 3, figsize=(14, 7))
+        a1, a2, a3, a4, a5 = axes.ravel()[:5]
+        axes.ravel()[5].axis("off")
         for agent in dict.fromkeys(r["agent"] for r in speed):
             rows_ = [r for r in speed if r["agent"] == agent]
-            v = [float(r["scenario"].split("-")[1]) for r in rows_]
+            v = np.array([float(r["scenario"].split("-")[1]) for r in rows_])
             color = f"C{agents.index(agent)}"
             label = short_label(agent)
             a1.plot(v, [r["speed_mps"] for r in rows_], "o-", color=color, label=label)
             a2.plot(v, [r["vel_rms_mps"] for r in rows_], "o-", color=color, label=label)
+            surv = np.array([100 * r["survival_rate"] for r in rows_])
+            ci = np.array([[100 * c for c in r["survival_ci"]] for r in rows_])
+            err = np.stack([surv - ci[:, 0], ci[:, 1] - surv])
+            a3.errorbar(v, surv, yerr=err, fmt="o-", color=color, capsize=3, label=label)
+            a4.plot(v, [100 * r["com_rms_m"] for r in rows_], "o-", color=color, label=label)
+            a5.plot(v, [r["cost_of_transport"] for r in rows_], "o-", color=color, label=label)
         lim = max(float(r["scenario"].split("-")[1]) for r in speed)
         a1.plot([0, lim], [0, lim], color="grey", lw=0.8, ls="--", label="commanded")
         a1.set(xlabel="commanded speed (m/s)", ylabel="mean CoM speed (m/s)")
         a2.set(xlabel="commanded speed (m/s)", ylabel="stride velocity error RMS (m/s)")
-        for ax in axes:
+        a3.set(xlabel="commanded speed (m/s)", ylabel="survival (%, 95 % CI)", ylim=(-5, 105))
+        a4.set(xlabel="commanded speed (m/s)", ylabel="CoM RMS vs plan (cm)")
+        a5.set(xlabel="commanded speed (m/s)", ylabel="cost of transport")
+        for ax in axes.ravel()[:5]:
             ax.grid(alpha=0.3)
         fig.tight_layout()
         legend_below(fig, a1, max_columns=4)

@@ -55,6 +55,11 @@ class ControllerConfig:
             are extrapolated with the IK velocities (the stabilizer runs every tick).
         velocity_feedforward: add ``k_d q̇_des`` from the IK task velocities.
         torque_feedforward: add static inverse-dynamics torques on hips and knees.
+        stance_yaw_feedback: share (in [0, 1]) of a loaded foot's measured yaw error that the
+            whole-body IK takes as that foot's yaw target: the IK otherwise solves the plan's
+            poses alone, so a stance foot that slipped in yaw turns the whole robot with it
+            and the error stays for good; with 1 the hips turn the pelvis and the next landing
+            back onto the plan's heading. 0: the plan's yaws.
     """
 
     gait: GaitConfig = field(default_factory=GaitConfig)
@@ -66,8 +71,13 @@ class ControllerConfig:
     ik_every: int = 1
     velocity_feedforward: bool = True
     torque_feedforward: bool = True
+    stance_yaw_feedback: float = 0.0
 
     def __post_init__(self) -> None:
+        if not (math.isfinite(self.stance_yaw_feedback) and 0 <= self.stance_yaw_feedback <= 1):
+            raise ConfigError(
+                f"stance_yaw_feedback must be in [0, 1], got {self.stance_yaw_feedback}"
+            )
         if not (math.isfinite(self.control_dt) and 0 < self.control_dt <= 0.1):
             raise ConfigError(f"control_dt must be in (0, 0.1] s, got {self.control_dt}")
         if not (isinstance(self.ik_every, int) and 1 <= self.ik_every <= 10):
@@ -197,16 +207,23 @@ class AnalyticalController:
         return self.planner
 
     # ------------------------------------------------------------------ tick
-    def _whole_body(self, ref: GaitReference, stab: StabilizerOutput, planner: GaitPlanner):
-        """IK for the plan's targets corrected by the stabilizer; returns ``(ik, q (12,),
-        q̇ (12,), τ_ff (12,))`` (zeros for the feed-forward terms that are off)."""
+    def _whole_body(
+        self,
+        ref: GaitReference,
+        stab: StabilizerOutput,
+        planner: GaitPlanner,
+        yaw_error: NDArray[np.float64] | None = None,
+    ):
+        """IK for the plan's targets corrected by the stabilizer (and each foot's yaw by
+        ``yaw_error`` (2,), rad); returns ``(ik, q (12,), q̇ (12,), τ_ff (12,))`` (zeros for
+        the feed-forward terms that are off)."""
         com_t = np.array([*(ref.com_pos + stab.com_offset), self._com_height])
         foot_pos = np.zeros((2, 3))
         foot_rot = np.zeros((2, 3, 3))
         foot_vel = np.zeros((2, 3))
         foot_w = np.zeros((2, 3))
         for i in (0, 1):
-            rot = _rot_z(ref.feet[i, 3])
+            rot = _rot_z(ref.feet[i, 3] + (0.0 if yaw_error is None else yaw_error[i]))
             off = rot @ self._sole_c[i]
             sole = ref.feet[i, :3].copy()
             sole[2] += stab.foot_dz[i]
@@ -237,6 +254,19 @@ class AnalyticalController:
                 points[i, :2] = stab.cop_desired[i]
             tau = self.ff.torques(self.ik.data, forces, points)
         return ik, q, qd, tau
+
+    def _stance_yaw_error(
+        self, data: mujoco.MjData, ref: GaitReference, contacts: ContactMeasurement
+    ) -> NDArray[np.float64]:
+        """(2,) ``stance_yaw_feedback`` × (measured − planned) yaw (rad, wrapped) of each foot
+        planned in contact and loaded (> 20 N); 0 for the others."""
+        out = np.zeros(2)
+        for i, leg in enumerate(self.robot.legs):
+            if ref.contact[i] and contacts.fz[i] > 20.0:
+                m = data.xmat[leg.foot_body_id]
+                d = math.atan2(m[3], m[0]) - ref.feet[i, 3]
+                out[i] = self.config.stance_yaw_feedback * math.remainder(d, 2 * math.pi)
+        return out
 
     def observe(
         self, data: mujoco.MjData
@@ -306,7 +336,10 @@ class AnalyticalController:
         )
         self._tick += 1
         if self._ik_cache is None or self._tick % self.config.ik_every == 0:
-            ik, q_ik, qd, tau = self._whole_body(ref, stab, planner)
+            yaw_error = None
+            if self.config.stance_yaw_feedback > 0.0:
+                yaw_error = self._stance_yaw_error(data, ref, contacts)
+            ik, q_ik, qd, tau = self._whole_body(ref, stab, planner, yaw_error)
             self._ik_cache = (ik, q_ik, qd, tau, t)
         else:  # between IK solves: extrapolate the joint targets with the IK velocities
             ik, q_ik, qd, tau, t_ik = self._ik_cache

@@ -4,7 +4,7 @@
 controller=step-timing-dcm4`` on the command line) gives that controller; dotted options such as
 ``controller.stabilizer.dcm_gain=5.0`` apply on top of the preset. Every preset has its own
 registered env ids (:data:`lipgym.envs.ENV_IDS`); ``lipgym/G1Walk-v0`` and
-``lipgym/G1WalkPush-v0`` walk on :data:`DEFAULT_PRESET` (``cross-over``, the benchmark's
+``lipgym/G1WalkPush-v0`` walk on :data:`DEFAULT_PRESET` (``sidestep``, the benchmark's
 plan-only). :class:`ControllerConfig`'s own defaults are the ``classic`` preset: a stored config
 without a field the controller has since gained reads as the controller it was written for.
 
@@ -30,6 +30,19 @@ preset                 the controller
                        line with or up to 3 cm across the stance foot, at least 0.2 m
                        ahead of or behind it (``recovery.cross_over``), the swing routed
                        around the stance leg (``gait.keep_out_length``). Registered
+                       before ``sidestep``
+``swing-zmp``          ``cross-over`` whose CoM plan compensates the swinging leg's share
+                       of the ZMP (``gait.swing_zmp_gain`` 0.006 s²,
+                       :mod:`lipgym.gait.swing_zmp`): walks 0.5 m/s
+``stance-yaw``         ``swing-zmp`` whose whole-body IK takes half of a loaded foot's
+                       measured yaw error as that foot's yaw target
+                       (``stance_yaw_feedback`` 0.5), so a stance foot's yaw slip is
+                       turned back onto the plan's heading
+``sidestep``           ``stance-yaw`` with sidesteps up to 0.2 m per stride
+                       (``gait.max_step_lateral``, 0.12 before: 0.2 m/s sideways on
+                       0.49 s steps), the lateral speed and the turning rate of the
+                       footsteps changing by at most 0.1 m/s and 0.2 rad/s per step
+                       (``gait.max_lateral_change``, ``gait.max_turn_change``). Registered
                        (:data:`DEFAULT_PRESET`)
 =====================  ==================================================================
 """
@@ -55,7 +68,7 @@ __all__ = [
 ]
 
 #: the preset of the registered env ids (``lipgym/G1Walk-v0``): the benchmark's plan-only
-DEFAULT_PRESET = "cross-over"
+DEFAULT_PRESET = "sidestep"
 #: the preset that is :class:`ControllerConfig`'s own defaults (a stored config's base)
 CLASSIC_PRESET = "classic"
 
@@ -85,6 +98,25 @@ CONTROLLER_PRESETS: dict[str, ControllerConfig] = {
         gait=dataclasses.replace(_QUICK_RECOVERY.gait, keep_out_length=0.14),
     ),
 }
+_CROSS_OVER = CONTROLLER_PRESETS["cross-over"]
+#: the swing leg's ZMP gain of the preset (s²): the G1 model's 0.0037 (lipgym.robots.
+#: swing_zmp_gain) walks 0.5 m/s on 7/10 seeds for 30 s, 0.005–0.0075 on 19–20/20 for 60 s,
+#: 0.01 falls within 8 s (docs/walking.md, "The swinging leg's ZMP")
+SWING_ZMP_GAIN = 0.006
+CONTROLLER_PRESETS["swing-zmp"] = dataclasses.replace(
+    _CROSS_OVER, gait=dataclasses.replace(_CROSS_OVER.gait, swing_zmp_gain=SWING_ZMP_GAIN)
+)
+#: 0.3, 0.5 and 0.7 walk the random joystick for 60 s on 20/20 seeds, 1.0 on 14/20, 0 on 18/20
+CONTROLLER_PRESETS["stance-yaw"] = dataclasses.replace(
+    CONTROLLER_PRESETS["swing-zmp"], stance_yaw_feedback=0.5
+)
+_STANCE_YAW = CONTROLLER_PRESETS["stance-yaw"]
+CONTROLLER_PRESETS["sidestep"] = dataclasses.replace(
+    _STANCE_YAW,
+    gait=dataclasses.replace(
+        _STANCE_YAW.gait, max_step_lateral=0.2, max_lateral_change=0.1, max_turn_change=0.2
+    ),
+)
 
 
 def controller_preset(name: str) -> ControllerConfig:

@@ -3,14 +3,15 @@
 Registered ids (``import lipgym`` registers them):
 
 - ``lipgym/G1Walk-v0``: flat ground, a velocity command per episode, 50 Hz, 1000 steps, on the
-  controller preset :data:`lipgym.control.DEFAULT_PRESET` (``cross-over``).
+  controller preset :data:`lipgym.control.DEFAULT_PRESET` (``sidestep``).
 - ``lipgym/G1WalkPush-v0``: the same with random pushes, domain randomization (friction, link
   masses, torso mass, PD gains), one-tick actuator latency and observation noise.
 - the same two on each other controller preset (:mod:`lipgym.control.presets`):
   ``lipgym/G1WalkClassic-v0`` (the controller registered before ``quick-recovery``: 0.8 s steps,
   fixed footsteps), ``lipgym/G1WalkStepAdjust-v0``, ``lipgym/G1WalkStepTiming-v0``,
   ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0``,
-  ``lipgym/G1WalkQuickRecovery-v0`` (registered before ``cross-over``) and their
+  ``lipgym/G1WalkQuickRecovery-v0``, ``lipgym/G1WalkCrossOver-v0`` (registered before
+  ``sidestep``), ``lipgym/G1WalkSwingZMP-v0``, ``lipgym/G1WalkStanceYaw-v0`` and their
   ``G1WalkPush...`` twins (:data:`PRESET_ENV_IDS`).
 
 ``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
@@ -53,6 +54,9 @@ _PRESET_SUFFIX = {
     "step-timing-dcm4": "StepTimingDCM4",
     "recovery": "Recovery",
     "quick-recovery": "QuickRecovery",
+    "cross-over": "CrossOver",
+    "swing-zmp": "SwingZMP",
+    "stance-yaw": "StanceYaw",
 }
 
 #: env id → (controller preset, pushes and randomization on)

@@ -23,10 +23,14 @@ from lipgym.gait import Command
 __all__ = ["COMMAND_LIMITS", "COMMAND_UNITS", "command_from_option"]
 
 COMMAND_LIMITS: MappingProxyType[str, tuple[float, float]] = MappingProxyType(
-    {"vx": (-1.0, 1.5), "vy": (-0.5, 0.5), "yaw_rate": (-1.5, 1.5)}
+    {"vx": (-0.1, 0.6), "vy": (-0.2, 0.2), "yaw_rate": (-0.5, 0.5)}
 )
 """Closed interval of each command component the controller supports (m/s, m/s, rad/s); the
-config field of its sampling range is ``f"{name}_range"``."""
+config field of its sampling range is ``f"{name}_range"``. They are the walker's measured
+envelope (plan-only on the registered preset, ``docs/walking.md``): forward 0.5 m/s for 60 s
+on 20 of 20 seeds and 0.6 m/s, its edge, on 19 of 20 episodes of 20 s; sideways 0.2 m/s on 20
+of 20 (0.21 m/s reached); turning in place 0.5 rad/s on 20 of 20; a random joystick within
+these ranges (backward down to 0.1 m/s), redrawn every 3–5 s, walks 60 s on 20 of 20 seeds."""
 
 COMMAND_UNITS: MappingProxyType[str, str] = MappingProxyType(
     {"vx": "m/s", "vy": "m/s", "yaw_rate": "rad/s"}

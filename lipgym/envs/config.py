@@ -175,7 +175,7 @@ class WalkEnvConfig:
             the name of a preset (:data:`lipgym.control.CONTROLLER_PRESETS`: ``"classic"``,
             ``"cross-over"``, ``"step-timing-dcm4"``, ...), replaced by its config.
             Default: the registered preset (:data:`lipgym.control.DEFAULT_PRESET`,
-            ``"cross-over"``); :class:`ControllerConfig`'s own defaults are ``"classic"``.
+            ``"sidestep"``); :class:`ControllerConfig`'s own defaults are ``"classic"``.
     """
 
     prior: str = "plan"

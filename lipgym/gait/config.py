@@ -58,6 +58,9 @@ class GaitConfig:
         max_step_lateral: largest lateral displacement of the path per step (m).
         max_step_yaw: largest heading change per step (rad).
         max_step_change: largest change of the forward step from one step to the next (m).
+        max_lateral_change, max_turn_change: largest change from one step to the next of the
+            lateral speed (m/s) and of the turning rate (rad/s) a footstep is placed for, so
+            a new command reaches them over a few steps; 0: at once.
         min_foot_separation: the feet never come closer than this laterally (m).
         zmp_offset_x: ZMP reference ahead of the sole centre, in the foot frame (m).
         keep_out_length, keep_out_width: a swing passes no closer to the stance foot than
@@ -91,6 +94,8 @@ class GaitConfig:
     max_step_lateral: float = 0.12
     max_step_yaw: float = 0.35
     max_step_change: float = 0.1
+    max_lateral_change: float = 0.0
+    max_turn_change: float = 0.0
     min_foot_separation: float = 0.14
     zmp_offset_x: float = 0.0
     keep_out_length: float = 0.0
@@ -115,6 +120,8 @@ class GaitConfig:
         _check("max_step_lateral", self.max_step_lateral, 0.0, 1.0)
         _check("max_step_yaw", self.max_step_yaw, 0.0, math.pi / 2)
         _check("max_step_change", self.max_step_change, 0.01, 2.0)
+        _check("max_lateral_change", self.max_lateral_change, 0.0, 2.0)
+        _check("max_turn_change", self.max_turn_change, 0.0, 5.0)
         _check("min_foot_separation", self.min_foot_separation, 0.0, self.step_width)
         _check("zmp_offset_x", self.zmp_offset_x, -0.2, 0.2)
         _check("keep_out_length", self.keep_out_length, 0.0, 0.5)

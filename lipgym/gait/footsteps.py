@@ -54,6 +54,8 @@ class Footstep:
     yaw: float
     path: PathPose
     advance: float = 0.0  # forward path advance of the step that placed it (m)
+    lateral: float = 0.0  # lateral speed it was placed for (m/s)
+    turn: float = 0.0  # turning rate it was placed for (rad/s)
 
     @property
     def xy(self) -> NDArray[np.float64]:
@@ -74,6 +76,8 @@ class Footstep:
             self.yaw,
             PathPose(p.x + dx, p.y + dy, p.heading),
             self.advance,
+            self.lateral,
+            self.turn,
         )
 
 
@@ -81,11 +85,28 @@ def _side_sign(side: int) -> float:
     return 1.0 if side == LEFT else -1.0
 
 
-def place(path: PathPose, side: int, config: GaitConfig, advance: float = 0.0) -> Footstep:
-    """The footstep of ``side`` beside the path pose."""
+def place(
+    path: PathPose,
+    side: int,
+    config: GaitConfig,
+    advance: float = 0.0,
+    lateral: float = 0.0,
+    turn: float = 0.0,
+) -> Footstep:
+    """The footstep of ``side`` beside the path pose (placed for ``lateral`` m/s and ``turn``
+    rad/s)."""
     c, s = math.cos(path.heading), math.sin(path.heading)
     off = _side_sign(side) * 0.5 * config.step_width
-    return Footstep(side, path.x - s * off, path.y + c * off, path.heading, path, advance)
+    return Footstep(
+        side, path.x - s * off, path.y + c * off, path.heading, path, advance, lateral, turn
+    )
+
+
+def _toward(previous: float, target: float, limit: float) -> float:
+    """``target``, or ``previous`` moved toward it by ``limit`` at most (0: no limit)."""
+    if limit <= 0.0:
+        return target
+    return min(max(target, previous - limit), previous + limit)
 
 
 def stance_path_pose(left: Footstep | NDArray, right: Footstep | NDArray) -> PathPose:
@@ -106,7 +127,9 @@ def next_footstep(previous: Footstep, command: Command | None, config: GaitConfi
     if command is None:
         return place(path, side, config)
     T = config.step_duration
-    dtheta = float(np.clip(command.yaw_rate * T, -config.max_step_yaw, config.max_step_yaw))
+    vy = _toward(previous.lateral, command.vy, config.max_lateral_change)
+    turn = _toward(previous.turn, command.yaw_rate, config.max_turn_change)
+    dtheta = float(np.clip(turn * T, -config.max_step_yaw, config.max_step_yaw))
     dx = float(np.clip(command.vx * T, -config.max_step_backward, config.max_step_forward))
     # accelerate and decelerate gradually: the forward advance changes by at most
     # max_step_change per step (a start from standing ramps up over a few steps)
@@ -115,13 +138,13 @@ def next_footstep(previous: Footstep, command: Command | None, config: GaitConfi
         previous.advance + config.max_step_change,
     )
     # lateral: only the foot on the side of motion steps out (2 v_y T); the other closes in.
-    leading = (command.vy > 0 and side == LEFT) or (command.vy < 0 and side == RIGHT)
-    dy = 2.0 * command.vy * T if leading else 0.0
+    leading = (vy > 0 and side == LEFT) or (vy < 0 and side == RIGHT)
+    dy = 2.0 * vy * T if leading else 0.0
     dy = float(np.clip(dy, -config.max_step_lateral, config.max_step_lateral))
     mid = path.heading + 0.5 * dtheta
     c, s = math.cos(mid), math.sin(mid)
     new_path = PathPose(path.x + c * dx - s * dy, path.y + s * dx + c * dy, path.heading + dtheta)
-    return keep_apart(place(new_path, side, config, dx), previous, config)
+    return keep_apart(place(new_path, side, config, dx, vy, turn), previous, config)
 
 
 def keep_apart(step: Footstep, stance: Footstep, config: GaitConfig) -> Footstep:
