@@ -259,10 +259,12 @@ class AnalyticalController:
         self, data: mujoco.MjData, ref: GaitReference, contacts: ContactMeasurement
     ) -> NDArray[np.float64]:
         """(2,) ``stance_yaw_feedback`` × (measured − planned) yaw (rad, wrapped) of each foot
-        planned in contact and loaded (> 20 N); 0 for the others."""
+        planned in contact and loaded (above the stabilizer's ``foot_damping_min_load``); 0 for
+        the others."""
         out = np.zeros(2)
+        min_load = self.config.stabilizer.foot_damping_min_load
         for i, leg in enumerate(self.robot.legs):
-            if ref.contact[i] and contacts.fz[i] > 20.0:
+            if ref.contact[i] and contacts.fz[i] > min_load:
                 m = data.xmat[leg.foot_body_id]
                 d = math.atan2(m[3], m[0]) - ref.feet[i, 3]
                 out[i] = self.config.stance_yaw_feedback * math.remainder(d, 2 * math.pi)

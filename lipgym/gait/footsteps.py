@@ -133,10 +133,7 @@ def next_footstep(previous: Footstep, command: Command | None, config: GaitConfi
     dx = float(np.clip(command.vx * T, -config.max_step_backward, config.max_step_forward))
     # accelerate and decelerate gradually: the forward advance changes by at most
     # max_step_change per step (a start from standing ramps up over a few steps)
-    dx = min(
-        max(dx, previous.advance - config.max_step_change),
-        previous.advance + config.max_step_change,
-    )
+    dx = _toward(previous.advance, dx, config.max_step_change)
     # lateral: only the foot on the side of motion steps out (2 v_y T); the other closes in.
     leading = (vy > 0 and side == LEFT) or (vy < 0 and side == RIGHT)
     dy = 2.0 * vy * T if leading else 0.0
