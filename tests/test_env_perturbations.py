@@ -87,13 +87,14 @@ def test_pushes_are_delivered(robot, monkeypatch):
     acc = {"push": np.zeros(2), "ground": np.zeros(2)}
     real_step = mujoco.mj_step
 
-    def step_and_account(m, d, *args):
-        f_push = d.xfrc_applied[robot.pelvis_id, :2].copy()
-        real_step(m, d, *args)
-        # after mj_step, contact/efc hold the forces this step integrated
-        ground = measure_contacts(robot.model, d, robot).total_force[:2]
-        acc["push"] += f_push * m.opt.timestep
-        acc["ground"] += ground * m.opt.timestep
+    def step_and_account(m, d, nstep=1):
+        for _ in range(nstep):  # the env steps runs of substeps with equal forces at once
+            f_push = d.xfrc_applied[robot.pelvis_id, :2].copy()
+            real_step(m, d)
+            # after mj_step, contact/efc hold the forces this step integrated
+            ground = measure_contacts(robot.model, d, robot).total_force[:2]
+            acc["push"] += f_push * m.opt.timestep
+            acc["ground"] += ground * m.opt.timestep
 
     monkeypatch.setattr(mujoco, "mj_step", step_and_account)
     runs = {}

@@ -62,7 +62,7 @@ from agents.training.run_config import (
     now,
 )
 from agents.training.safe_checkpoint import has_safe, load_safe, require_trusted, sign_run
-from agents.training.vec_env import DEFAULT_SPIN_S, make_vec_env
+from agents.training.vec_env import DEFAULT_SPIN_S, VEC_ENV_KINDS, make_vec_env
 from agents.versions import versions
 from lipgym.control import preset_name
 from lipgym.envs import make_config
@@ -172,7 +172,20 @@ def build_parser() -> argparse.ArgumentParser:
         default=None,
         help="default 3; a resumed run keeps its own",
     )
-    p.add_argument("--no-subproc", action="store_true", help="DummyVecEnv instead of Subproc")
+    p.add_argument(
+        "--vec-env",
+        choices=VEC_ENV_KINDS,
+        default="batched",
+        help="batched: every env in this process, physics in threads (lipgym's vector env, "
+        "the default); subproc: one process per env; dummy: SB3's DummyVecEnv",
+    )
+    p.add_argument(
+        "--physics-threads",
+        type=bounded_int(1, 256, "threads"),
+        default=None,
+        help="threads stepping the batched env's physics (default: the usable CPUs)",
+    )
+    p.add_argument("--no-subproc", action="store_true", help="same as --vec-env dummy")
     p.add_argument(
         "--worker-spin-ms",
         type=float,
@@ -299,9 +312,10 @@ def main(argv: list[str] | None = None) -> Path:
         n_envs,
         env_seed,
         env_kwargs,
-        subproc=not args.no_subproc,
+        kind="dummy" if args.no_subproc else args.vec_env,
         pin=not args.no_pin,
         spin_s=1e-3 * args.worker_spin_ms,
+        num_threads=args.physics_threads,
     )
     eval_kwargs = {**env_kwargs, **EVAL_OVERRIDES}
     # one env per evaluation episode, each reseeded (seed + 10000 + i) before every evaluation

@@ -30,6 +30,8 @@ from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 from stable_baselines3.common.vec_env.subproc_vec_env import _worker
 
 DEFAULT_SPIN_S = 0.002
+#: what :func:`make_vec_env` can build
+VEC_ENV_KINDS = ("batched", "subproc", "dummy")
 
 
 class _PollingConnection:
@@ -126,14 +128,30 @@ def make_vec_env(
     subproc: bool = True,
     pin: bool = True,
     spin_s: float = DEFAULT_SPIN_S,
+    kind: str | None = None,
+    num_threads: int | None = None,
 ) -> VecEnv:
-    """``n_envs`` Monitor-wrapped envs seeded ``seed … seed + n_envs − 1``: a
-    :class:`PinnedSubprocVecEnv` when ``subproc`` and ``n_envs > 1``, else a ``DummyVecEnv``."""
+    """``n_envs`` envs seeded ``seed … seed + n_envs − 1``, with episode statistics.
+
+    ``kind`` (one of :data:`VEC_ENV_KINDS`): ``"batched"``, the env's own vector env (every
+    robot in this process, the physics on ``num_threads`` threads;
+    :func:`agents.training.vector_adapter.make_batched_vec_env`); ``"subproc"``, a
+    :class:`PinnedSubprocVecEnv` of Monitor-wrapped envs (a ``DummyVecEnv`` for one env);
+    ``"dummy"``, SB3's ``DummyVecEnv``. ``None``: ``"subproc"`` if ``subproc`` else ``"dummy"``.
+    Every kind gives the same episodes for the same seed.
+    """
     from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
 
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
-    if subproc and n_envs > 1:
+    kind = ("subproc" if subproc else "dummy") if kind is None else kind
+    if kind not in VEC_ENV_KINDS:
+        raise ValueError(f"kind must be one of {VEC_ENV_KINDS}, got {kind!r}")
+    if kind == "batched":
+        from agents.training.vector_adapter import make_batched_vec_env
+
+        return make_batched_vec_env(env_id, n_envs, seed, env_kwargs, num_threads=num_threads)
+    if kind == "subproc" and n_envs > 1:
         cls: type[VecEnv] = PinnedSubprocVecEnv
         kwargs: dict[str, Any] | None = {"pin": pin, "spin_s": spin_s}
     else:

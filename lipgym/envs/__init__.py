@@ -14,6 +14,10 @@ Registered ids (``import lipgym`` registers them):
   ``sidestep``), ``lipgym/G1WalkSwingZMP-v0``, ``lipgym/G1WalkStanceYaw-v0`` and their
   ``G1WalkPush...`` twins (:data:`PRESET_ENV_IDS`).
 
+``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", **overrides)`` gives
+:class:`G1WalkVectorEnv`: N robots in one process, the physics stepped in threads, the same
+transitions as N single envs seeded ``seed … seed + N − 1``.
+
 ``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
 ``max_episode_steps``, which Gymnasium itself takes for a ``TimeLimit`` wrapper (it truncates
 there all the same). Rendering: ``"rgb_array"`` works offscreen (``MUJOCO_GL=egl``); ``"human"``
@@ -28,6 +32,7 @@ import gymnasium as gym
 from lipgym.control import CONTROLLER_PRESETS, DEFAULT_PRESET
 from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig, make_config
 from lipgym.envs.observation import ObservationLayout
+from lipgym.envs.vector_env import G1WalkVectorEnv
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.errors import ConfigError
 
@@ -35,6 +40,7 @@ __all__ = [
     "ENV_IDS",
     "PRESET_ENV_IDS",
     "G1WalkEnv",
+    "G1WalkVectorEnv",
     "ObservationLayout",
     "PerturbationConfig",
     "RewardWeights",
@@ -89,4 +95,9 @@ def register_envs() -> None:
         if push:
             kwargs.update(perturbation=PUSH_PERTURBATION, obs_noise=1.0)
         kwargs["controller"] = preset
-        gym.register(id=env_id, entry_point="lipgym.envs.walk_env:G1WalkEnv", kwargs=kwargs)
+        gym.register(
+            id=env_id,
+            entry_point="lipgym.envs.walk_env:G1WalkEnv",
+            vector_entry_point="lipgym.envs.vector_env:G1WalkVectorEnv",
+            kwargs=kwargs,
+        )

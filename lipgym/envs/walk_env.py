@@ -62,6 +62,10 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         render_mode: ``None``, ``"rgb_array"`` or ``"human"``.
         config: a :class:`WalkEnvConfig`; ``**overrides`` change any of its fields.
         robot: a loaded robot to reuse (default: load the G1).
+        sim_model: the simulation's ``MjModel`` to use as is (flat terrain and no domain
+            randomization only: envs that change nothing in their model may share one, as the
+            robots of :class:`~lipgym.envs.vector_env.G1WalkVectorEnv` do); default a copy of
+            the robot's.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
@@ -71,6 +75,7 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         render_mode: str | None = None,
         config: WalkEnvConfig | None = None,
         robot: LoadedRobot | None = None,
+        sim_model: mujoco.MjModel | None = None,
         **overrides: Any,
     ) -> None:
         super().__init__()
@@ -87,6 +92,10 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
                 self.robot, cfg.perturbation.rough_amplitude, half_extent=self._terrain_extent()
             )
             self.model = self.terrain.model  # the simulation's (randomized) model
+        elif sim_model is not None:
+            if cfg.perturbation.randomize:
+                raise ValueError("sim_model cannot be shared with domain randomization on")
+            self.model = sim_model
         else:
             self.model = copy.deepcopy(self.robot.model)  # the simulation's (randomized) copy
         self.data = mujoco.MjData(self.model)
@@ -139,6 +148,11 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         self._step_offset = np.zeros(2)
         self._step_index = -1
         self._noise_rng = np.random.default_rng(0)
+        self._action = np.zeros(self.action_size)
+        self._joint = self._action
+        self._zmp_offset: NDArray[np.float64] | None = None
+        self._forces: list[tuple[float, ...]] = []
+        self._unstable = False
 
     def _terrain_extent(self) -> float:
         """Half size (m) of the rough terrain: the farthest an episode can walk, plus margin."""
@@ -195,6 +209,24 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        self._start_step(action)
+        for _ in range(self.n_ticks):
+            self._control_tick()
+            self._physics_tick()
+            if self._unstable:
+                break
+        return self._finish_step()
+
+    # The step in phases, so that :class:`~lipgym.envs.vector_env.G1WalkVectorEnv` runs the same
+    # code for each of its robots with the physics of all of them in parallel threads:
+    # ``_start_step`` (the action), then per controller tick ``_control_tick`` (controller,
+    # residual, actuator controls, the substeps' push forces) and ``_physics_tick`` (the
+    # substeps; touches only this env's ``data``, so it may run in a worker thread), then
+    # ``_finish_step`` (observation, reward, termination).
+
+    def _check_action(self, action: NDArray) -> NDArray[np.float64]:
+        """``action`` as a finite (action_size,) float64 array clipped to [−1, 1] (a clear
+        ValueError otherwise; nothing is applied)."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
         a = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -202,39 +234,67 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
             raise ValueError(f"action must have shape ({self.action_size},), got {a.shape}")
         if not np.all(np.isfinite(a)):
             raise ValueError("action must be finite (got NaN or inf); nothing was applied")
-        a = np.clip(a, -1.0, 1.0)
-        cfg, model, data, ctl = self.config, self.model, self.data, self.controller
-        dt_phys = model.opt.timestep
+        return np.clip(a, -1.0, 1.0)
+
+    def _start_step(self, action: NDArray) -> None:
+        """Check the action and apply its plan-space part (``action="plan"``/``"hybrid"``)."""
+        a = self._check_action(action)
         zmp_offset = None
         joint = a
-        if cfg.action == "plan":
+        if self.config.action == "plan":
             zmp_offset, _ = self._apply_plan_action(a)
-        elif cfg.action == "hybrid":
+        elif self.config.action == "hybrid":
             joint = a[:12]
             zmp_offset, _ = self._apply_plan_action(a[12:])
-        unstable = False
-        for _ in range(self.n_ticks):
-            out = ctl.step(data, zmp_offset=zmp_offset)
-            ctrl = out.ctrl.copy()
-            if cfg.prior == "none":
-                ctrl[self._leg_act] = self._nominal_leg + cfg.none_action_scale * a
-            elif cfg.action != "plan":
-                ctrl[self._leg_act] += cfg.residual_scale * joint
-            applied = ctrl
-            if cfg.perturbation.latency:
-                applied = ctrl if self._prev_ctrl is None else self._prev_ctrl
-                self._prev_ctrl = ctrl
-            data.ctrl[:] = applied
-            heading = out.ref.pelvis_yaw
-            for _ in range(ctl.substeps):
-                f = self.pushes.force_at(ctl.time(data), dt_phys, heading, self.np_random)
-                data.xfrc_applied[self.robot.pelvis_id, :2] = f
-                mujoco.mj_step(model, data)
-            if not math.isfinite(float(data.qpos.sum())):
-                unstable = True
-                break
-        if data.warning.number[_UNSTABLE].any():
-            unstable = True
+        self._action, self._joint, self._zmp_offset = a, joint, zmp_offset
+        self._unstable = False
+
+    def _control_tick(self) -> None:
+        """One controller tick: the actuator controls into ``data.ctrl`` and the pelvis push
+        force of each of the tick's physics substeps into ``self._forces``."""
+        cfg, data, ctl = self.config, self.data, self.controller
+        out = ctl.step(data, zmp_offset=self._zmp_offset)
+        ctrl = out.ctrl.copy()
+        if cfg.prior == "none":
+            ctrl[self._leg_act] = self._nominal_leg + cfg.none_action_scale * self._action
+        elif cfg.action != "plan":
+            ctrl[self._leg_act] += cfg.residual_scale * self._joint
+        applied = ctrl
+        if cfg.perturbation.latency:
+            applied = ctrl if self._prev_ctrl is None else self._prev_ctrl
+            self._prev_ctrl = ctrl
+        data.ctrl[:] = applied
+        # the push schedule sees each substep's start time as the simulation will have it
+        # (MuJoCo advances data.time by one timestep per mj_step)
+        heading = out.ref.pelvis_yaw
+        dt, t0, t = self.model.opt.timestep, ctl.t0, float(data.time)
+        forces = []
+        for _ in range(ctl.substeps):
+            forces.append(tuple(self.pushes.force_at(t - t0, dt, heading, self.np_random)))
+            t += dt
+        self._forces = forces
+
+    def _physics_tick(self) -> None:
+        """The tick's physics substeps with their push forces (runs of equal forces in one
+        ``mj_step`` call, which releases the GIL); flags the env unstable on a non-finite state."""
+        model, data, forces = self.model, self.data, self._forces
+        xfrc = data.xfrc_applied[self.robot.pelvis_id]
+        k, n = 0, len(forces)
+        while k < n:
+            f, j = forces[k], k + 1
+            while j < n and forces[j] == f:
+                j += 1
+            xfrc[:2] = f
+            mujoco.mj_step(model, data, j - k)
+            k = j
+        if not math.isfinite(float(data.qpos.sum())):
+            self._unstable = True
+
+    def _finish_step(self) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Observation, reward, termination and info of the step just simulated."""
+        cfg, data, ctl = self.config, self.data, self.controller
+        a = self._action
+        unstable = self._unstable or bool(data.warning.number[_UNSTABLE].any())
         self._steps += 1
         prev_action = self._last_action
         self._last_action = a

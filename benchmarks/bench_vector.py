@@ -1,0 +1,230 @@
+"""Throughput of the batched vector env against the physics bound, side by side in one run.
+
+    python benchmarks/bench_vector.py [--sizes 1,4,16,64] [--steps 400] [--rounds 3]
+        [--threads 2] [--json out.json]
+
+Rows (env steps/s, all robots together; medians of interleaved rounds, so a slow spell of the
+machine hits every row alike):
+
+- ``single``: one ``gym.make("lipgym/G1Walk-v0")`` env, zero action, in one process;
+- ``raw 1 thread`` / ``raw T threads``: the physics alone — 16 copies of a walking state, each
+  stepped ``n_sub`` ``mj_step`` per env step with its controls held, on 1 and on T threads
+  (the bound the batched env's physics runs into);
+- ``vector N``: ``gym.make_vec(..., num_envs=N, vectorization_mode="vector_entry_point")``
+  with T physics threads, zero actions, and the memory it added to its process (RSS, MiB);
+- ``pinned subproc 2``: train.py's former default, 2 pinned worker processes.
+
+Each measurement runs in a fresh process (spawned), so memory and caches start alike. Every env
+walks without resets (one long episode). The acceptance lines are the vector env issue's: at
+N = 16 at least 2,000 env steps/s and at least 0.5 of the raw T-thread bound (target 0.75), and the
+single env at least 0.5 of its 1-thread bound (target).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import multiprocessing as mp
+import time
+from concurrent.futures import ThreadPoolExecutor
+
+import numpy as np
+
+ENV_ID = "lipgym/G1Walk-v0"
+UNBOUNDED = {"max_episode_steps": 10**9}
+WARMUP = 50
+
+
+def _rss_mib() -> float:
+    with open("/proc/self/statm") as fh:
+        pages = int(fh.read().split()[1])
+    import os
+
+    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+
+
+def _single(steps: int) -> dict:
+    import gymnasium as gym
+
+    import lipgym  # noqa: F401
+
+    env = gym.make(ENV_ID, **UNBOUNDED)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=0)
+    for _ in range(WARMUP):
+        env.step(zero)
+    tic = time.perf_counter()
+    for _ in range(steps):
+        env.step(zero)
+    return {"steps_per_s": steps / (time.perf_counter() - tic)}
+
+
+def _raw(steps: int, threads: int) -> dict:
+    import gymnasium as gym
+    import mujoco
+
+    import lipgym  # noqa: F401
+
+    env = gym.make(ENV_ID, **UNBOUNDED)
+    zero = np.zeros(env.action_space.shape, dtype=np.float32)
+    env.reset(seed=0)
+    for _ in range(WARMUP):
+        env.step(zero)
+    inner = env.unwrapped
+    model = inner.model
+    n_sub = inner.n_ticks * inner.controller.substeps
+    datas = []
+    for _ in range(16):
+        d = mujoco.MjData(model)
+        mujoco.mj_copyData(d, model, inner.data)
+        datas.append(d)
+    groups = [datas[i::threads] for i in range(threads)]
+
+    def run(group: list, reps: int) -> None:
+        for _ in range(reps):
+            for d in group:
+                mujoco.mj_step(model, d, n_sub)
+
+    reps = max(steps // 16, 1)
+    tic = time.perf_counter()
+    if threads == 1:
+        run(datas, reps)
+    else:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(run, groups, [reps] * threads))
+    return {"steps_per_s": 16 * reps / (time.perf_counter() - tic), "n_sub": n_sub}
+
+
+def _vector(steps: int, n: int, threads: int) -> dict:
+    import gymnasium as gym
+
+    import lipgym  # noqa: F401
+
+    before = _rss_mib()
+    venv = gym.make_vec(
+        ENV_ID,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        num_threads=threads,
+        **UNBOUNDED,
+    )
+    zero = np.zeros(venv.action_space.shape, dtype=np.float32)
+    venv.reset(seed=0)
+    for _ in range(WARMUP):
+        venv.step(zero)
+    mem = _rss_mib() - before
+    reps = max(steps // n, 20)
+    tic = time.perf_counter()
+    for _ in range(reps):
+        venv.step(zero)
+    out = {"steps_per_s": n * reps / (time.perf_counter() - tic), "memory_mib": mem}
+    venv.close()
+    return out
+
+
+def _pinned(steps: int) -> dict:
+    import lipgym  # noqa: F401
+    from agents.training.vec_env import make_vec_env
+
+    venv = make_vec_env(ENV_ID, 2, 0, env_kwargs=UNBOUNDED, kind="subproc")
+    try:
+        venv.reset()
+        zero = np.zeros((2, *venv.action_space.shape), dtype=np.float32)
+        for _ in range(WARMUP):
+            venv.step(zero)
+        tic = time.perf_counter()
+        for _ in range(steps // 2):
+            venv.step(zero)
+        return {"steps_per_s": 2 * (steps // 2) / (time.perf_counter() - tic)}
+    finally:
+        venv.close()
+
+
+def _child(conn, fn, args) -> None:
+    conn.send(fn(*args))
+    conn.close()
+
+
+def _in_fresh_process(fn, *args) -> dict:
+    """``fn(*args)`` in a freshly spawned (non-daemonic: it may fork workers) process."""
+    ctx = mp.get_context("spawn")
+    parent, child = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_child, args=(child, fn, args))
+    proc.start()
+    child.close()
+    out = parent.recv()
+    proc.join()
+    return out
+
+
+def bench(sizes: list[int], steps: int, rounds: int, threads: int) -> dict:
+    """Every row once per round in a fresh process, rounds interleaved; medians and ratios."""
+    names = ["single", "raw1", f"raw{threads}", *[f"vector{n}" for n in sizes], "pinned"]
+    runs: dict[str, list[dict]] = {k: [] for k in names}
+    for r in range(rounds):
+        runs["single"].append(_in_fresh_process(_single, steps))
+        runs["raw1"].append(_in_fresh_process(_raw, steps, 1))
+        runs[f"raw{threads}"].append(_in_fresh_process(_raw, steps, threads))
+        for n in sizes:
+            runs[f"vector{n}"].append(_in_fresh_process(_vector, max(steps, 4 * n), n, threads))
+        runs["pinned"].append(_in_fresh_process(_pinned, steps))
+        line = ", ".join(f"{k} {v[-1]['steps_per_s']:.0f}" for k, v in runs.items())
+        print(f"round {r + 1}/{rounds}: {line}", flush=True)
+    med = {k: float(np.median([x["steps_per_s"] for x in v])) for k, v in runs.items()}
+    mem = {n: float(np.median([x["memory_mib"] for x in runs[f"vector{n}"]])) for n in sizes}
+    raw1, rawt = med["raw1"], med[f"raw{threads}"]
+    n_sub = runs["raw1"][0]["n_sub"]
+    rows = [
+        ("single env (gym.make), 1 process", med["single"], ""),
+        (f"raw physics, 1 thread ({n_sub} mj_step per env step)", raw1, ""),
+        ("  single env / raw 1 thread", med["single"] / raw1, "target >= 0.5"),
+        (f"raw physics, {threads} threads", rawt, ""),
+        ("PinnedSubprocVecEnv of 2, total", med["pinned"], ""),
+    ]
+    for n in sizes:
+        v = med[f"vector{n}"]
+        target = ""
+        if n == 16:
+            target = "must >= 2000"
+        rows.append((f"vector env N={n} ({threads} physics threads)", v, target))
+        rows.append(
+            (
+                f"  / raw {threads} threads",
+                v / rawt,
+                "must >= 0.5, target >= 0.75" if n == 16 else "",
+            )
+        )
+        rows.append(("  memory added (MiB)", mem[n], ""))
+    print(f"\n{'median of ' + str(rounds) + ' rounds, env steps/s':<56}{'value':>10}")
+    for name, value, target in rows:
+        print(f"{name:<56}{value:>10.2f}  {target}")
+    if 16 in sizes:
+        v16 = med["vector16"]
+        ok_must = v16 >= 2000 and v16 / rawt >= 0.5
+        ok_target = v16 / rawt >= 0.75 and med["single"] / raw1 >= 0.5
+        print(f"must: {'ok' if ok_must else 'MISSED'}   target: {'ok' if ok_target else 'MISSED'}")
+    best = max(sizes, key=lambda n: med[f"vector{n}"])
+    print(f"fastest N: {best} ({med[f'vector{best}']:.0f} env steps/s)")
+    return {"rows": [{"name": n, "value": v, "target": t} for n, v, t in rows], "rounds": runs}
+
+
+def main(argv: list[str] | None = None) -> dict:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--sizes", default="1,4,16,64", help="numbers of robots N, comma separated")
+    p.add_argument("--steps", type=int, default=400, help="env steps per measurement (at least)")
+    p.add_argument("--rounds", type=int, default=3)
+    p.add_argument("--threads", type=int, default=2, help="physics threads")
+    p.add_argument("--json", help="write the rows and the rounds here")
+    args = p.parse_args(argv)
+    sizes = [int(x) for x in args.sizes.split(",")]
+    if min(sizes) < 1 or args.steps < 1 or args.rounds < 1 or args.threads < 1:
+        p.error("--sizes, --steps, --rounds and --threads must be >= 1")
+    res = bench(sizes, args.steps, args.rounds, args.threads)
+    if args.json:
+        with open(args.json, "w") as fh:
+            json.dump(res, fh, indent=2)
+    return res
+
+
+if __name__ == "__main__":
+    main()

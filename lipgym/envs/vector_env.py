@@ -1,0 +1,282 @@
+"""``gym.make_vec("lipgym/G1Walk-v0", num_envs=N, vectorization_mode="vector_entry_point")``:
+N walking robots stepped in one process.
+
+:class:`G1WalkVectorEnv` holds N :class:`~lipgym.envs.walk_env.G1WalkEnv` (sharing one loaded
+robot) and steps them in the env's own phases (``_start_step``, per controller tick
+``_control_tick`` then ``_physics_tick``, then ``_finish_step``): the control law, observation
+and reward of every robot are the single env's code, so robot ``i`` of
+``reset(seed=s)`` makes exactly the transitions of a single env reset with seed ``s + i``
+(bit for bit, tested), and the physics substeps of all robots run in a pool of threads
+(``mj_step`` releases the GIL). Every action is checked before any robot is stepped: a NaN or
+infinite action raises a ``ValueError`` naming the robot.
+
+Autoreset follows Gymnasium's modes (``autoreset_mode``): ``"NextStep"`` (the default, as
+``SyncVectorEnv``: the step after an episode ended resets that robot and returns its first
+observation with a zero reward), ``"SameStep"`` (the robot is reset in the step that ended its
+episode; ``info["final_obs"]`` and ``info["final_info"]`` hold what the episode ended with) and
+``"Disabled"`` (``reset(options={"reset_mask": mask})`` resets the robots of a boolean mask).
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any, ClassVar
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+from lipgym.envs.config import WalkEnvConfig, make_config
+from lipgym.envs.walk_env import G1WalkEnv
+from lipgym.robots import G1, LoadedRobot, load_model
+
+__all__ = ["G1WalkVectorEnv"]
+
+
+def _threads(num_threads: int | None, num_envs: int) -> int:
+    if num_threads is None:
+        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+        num_threads = cpus or 1
+    if not (isinstance(num_threads, int) and num_threads >= 1):
+        raise ValueError(f"num_threads must be an int >= 1, got {num_threads!r}")
+    return min(num_threads, num_envs)
+
+
+class G1WalkVectorEnv(VectorEnv):
+    """N robots of :class:`~lipgym.envs.walk_env.G1WalkEnv` in one process (module docstring).
+
+    Args:
+        num_envs: number of robots N (>= 1).
+        render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per robot).
+        config: a :class:`WalkEnvConfig`; ``**overrides`` change any of its fields, as for
+            ``gym.make``; every robot has the same config.
+        robot: a loaded robot to share (default: load the G1).
+        autoreset_mode: ``"NextStep"``, ``"SameStep"`` or ``"Disabled"`` (or the
+            :class:`gymnasium.vector.AutoresetMode`).
+        num_threads: threads stepping the physics (default: the usable CPUs); 1 steps it in
+            the calling thread.
+        max_episode_steps: truncate episodes after this many steps, as the ``TimeLimit``
+            wrapper that ``gym.make(..., max_episode_steps=...)`` adds to a single env (the
+            config's ``max_episode_steps``, which also sizes the rough terrain, stays).
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "autoreset_mode": None}
+
+    def __init__(
+        self,
+        num_envs: int,
+        render_mode: str | None = None,
+        config: WalkEnvConfig | None = None,
+        robot: LoadedRobot | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        num_threads: int | None = None,
+        max_episode_steps: int | None = None,
+        **overrides: Any,
+    ) -> None:
+        if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f'render_mode must be None or "rgb_array", got {render_mode!r}')
+        mode = AutoresetMode(autoreset_mode)
+        if max_episode_steps is not None and not (
+            isinstance(max_episode_steps, int) and max_episode_steps >= 1
+        ):
+            raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
+        self.max_episode_steps = max_episode_steps
+        self.config = make_config(config, **overrides)
+        self.num_envs = int(num_envs)
+        self.render_mode = render_mode
+        self.robot = load_model(G1) if robot is None else robot
+        pert = self.config.perturbation
+        # robots whose model never changes share one copy (the G1's buffer is ~80 MB)
+        shared = None
+        if not pert.randomize and pert.terrain == "flat":
+            shared = copy.deepcopy(self.robot.model)
+        self.envs = [
+            G1WalkEnv(
+                render_mode=render_mode, config=self.config, robot=self.robot, sim_model=shared
+            )
+            for _ in range(self.num_envs)
+        ]
+        first = self.envs[0]
+        self.single_observation_space = first.observation_space
+        self.single_action_space = first.action_space
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.metadata = {**self.metadata, "autoreset_mode": mode, "render_fps": 50}
+        self.metadata["render_fps"] = first.metadata["render_fps"]
+        self.autoreset_mode = mode
+        self.n_ticks = first.n_ticks
+        self.action_size = first.action_size
+        self.num_threads = _threads(num_threads, self.num_envs)
+        n = self.num_envs
+        chunks = np.array_split(np.arange(n), self.num_threads)
+        self._chunks = [c.tolist() for c in chunks if len(c)]
+        self._pool = (
+            ThreadPoolExecutor(self.num_threads, thread_name_prefix="lipgym-physics")
+            if self.num_threads > 1
+            else None
+        )
+        self._autoreset = np.zeros(n, dtype=bool)
+        self._obs = np.zeros((n, *self.single_observation_space.shape), dtype=np.float32)
+        self._rewards = np.zeros(n)
+        self._terminated = np.zeros(n, dtype=bool)
+        self._truncated = np.zeros(n, dtype=bool)
+        self._started = False
+
+    # ------------------------------------------------------------------ reset
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Reset every robot (or, with ``options["reset_mask"]``, those of the mask).
+
+        ``seed``: an int (robot i gets ``seed + i``), one seed per robot, or ``None``.
+        ``options``: as for the single env; ``options["command"]`` is one ``(vx, vy, yaw_rate)``
+        for every robot or an (N, 3) array of them.
+        """
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(n, dtype=bool)
+        else:
+            mask = np.asarray(mask)
+            if mask.shape != (n,) or mask.dtype != np.bool_:
+                raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},)")
+        if not self._started and not mask.all():
+            raise RuntimeError("the first reset() must reset every robot (no reset_mask)")
+        commands = self._commands(options.pop("command", None))
+        infos: dict[str, Any] = {}
+        for i in np.flatnonzero(mask):
+            opts = dict(options)
+            if commands is not None:
+                opts["command"] = tuple(commands[i])
+            self._obs[i], info = self.envs[i].reset(seed=seeds[i], options=opts or None)
+            infos = self._add_info(infos, info, int(i))
+        self._autoreset[mask] = False
+        self._started = True
+        return self._obs.copy(), infos
+
+    def _commands(self, command: Any) -> NDArray[np.float64] | None:
+        if command is None:
+            return None
+        c = np.asarray(command, dtype=float)
+        if c.shape == (3,):
+            return np.tile(c, (self.num_envs, 1))
+        if c.shape != (self.num_envs, 3):
+            raise ValueError(
+                f"options['command'] must be (vx, vy, yaw_rate) or an array of shape "
+                f"({self.num_envs}, 3), got shape {c.shape}"
+            )
+        return c
+
+    # ------------------------------------------------------------------ step
+    def _check_actions(self, actions: NDArray) -> NDArray[np.float64]:
+        a = np.asarray(actions, dtype=np.float64)
+        shape = (self.num_envs, self.action_size)
+        if a.shape != shape:
+            a = a.reshape(shape) if a.size == self.num_envs * self.action_size else a
+        if a.shape != shape:
+            raise ValueError(f"actions must have shape {shape}, got {np.shape(actions)}")
+        finite = np.isfinite(a).all(axis=1)
+        if not finite.all():
+            bad = np.flatnonzero(~finite).tolist()
+            raise ValueError(
+                f"actions must be finite: robot {bad[0]} (of robots {bad}) has NaN or inf; "
+                "nothing was applied"
+            )
+        return a
+
+    def _physics(self, index: list[int], active: NDArray[np.bool_]) -> None:
+        """The physics substeps of the robots ``index`` that are stepping and still stable."""
+        envs = self.envs
+        for i in index:
+            if active[i] and not envs[i]._unstable:
+                envs[i]._physics_tick()
+
+    def step(
+        self, actions: NDArray
+    ) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict
+    ]:
+        """Step every robot with its row of ``actions`` (N, action_size)."""
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        a = self._check_actions(actions)
+        n = self.num_envs
+        resetting = (
+            self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
+        )
+        active = np.ones(n, dtype=bool) if resetting is None else ~resetting
+        stepping = np.flatnonzero(active).tolist()
+        envs = self.envs
+        for i in stepping:
+            envs[i]._start_step(a[i])
+        for _ in range(self.n_ticks):
+            for i in stepping:
+                if not envs[i]._unstable:
+                    envs[i]._control_tick()
+            if self._pool is None:
+                self._physics(stepping, active)
+            else:
+                jobs = [self._pool.submit(self._physics, c, active) for c in self._chunks]
+                for job in jobs:
+                    job.result()
+        infos: dict[str, Any] = {}
+        rewards, terminated, truncated = self._rewards, self._terminated, self._truncated
+        for i in stepping:
+            obs, r, term, trunc, info = envs[i]._finish_step()
+            if self.max_episode_steps is not None and envs[i]._steps >= self.max_episode_steps:
+                trunc = True  # as gym.make's TimeLimit wrapper
+            if self.autoreset_mode == AutoresetMode.SAME_STEP and (term or trunc):
+                first, reset_info = envs[i].reset()
+                infos = self._add_info(infos, {"final_obs": obs, "final_info": info}, i)
+                infos = self._add_info(infos, reset_info, i)
+                obs = first
+            else:
+                infos = self._add_info(infos, info, i)
+            self._obs[i], rewards[i], terminated[i], truncated[i] = obs, r, term, trunc
+        if resetting is not None:
+            for i in np.flatnonzero(resetting):
+                self._obs[i], info = envs[i].reset()
+                rewards[i], terminated[i], truncated[i] = 0.0, False, False
+                infos = self._add_info(infos, info, int(i))
+            self._autoreset = terminated | truncated
+        return (
+            self._obs.copy(),
+            rewards.copy(),
+            terminated.copy(),
+            truncated.copy(),
+            infos,
+        )
+
+    # ------------------------------------------------------------------ misc
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """One RGB frame per robot (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            gym.logger.warn("render() without a render_mode does nothing")
+            return None
+        return tuple(env.render() for env in self.envs)
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Stop the physics threads and close every robot's env (renderers)."""
+        if self._pool is not None:
+            self._pool.shutdown()
+            self._pool = None
+        for env in self.envs:
+            env.close()

@@ -1,0 +1,184 @@
+"""The batched vector env: the same transitions as N single envs, autoreset modes, bad actions,
+and the SB3 adapter (the same episodes as SB3's DummyVecEnv of Monitor-wrapped envs)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import lipgym  # noqa: F401  (registers the ids)
+from agents.training.vector_adapter import VectorEnvAdapter, make_batched_vec_env, unbatch_info
+from lipgym.envs import G1WalkVectorEnv
+
+ID = "lipgym/G1Walk-v0"
+
+
+def _vec(robot, n, env_id=ID, **kw):
+    return gym.make_vec(
+        env_id, num_envs=n, vectorization_mode="vector_entry_point", robot=robot, **kw
+    )
+
+
+def _singles(robot, n, env_id=ID, **kw):
+    return [gym.make(env_id, robot=robot, **kw) for _ in range(n)]
+
+
+def _actions(rng, n, size, scale=0.3):
+    return (scale * rng.standard_normal((n, size))).astype(np.float32)
+
+
+def test_make_vec_gives_the_batched_env(robot):
+    venv = _vec(robot, 3)
+    assert isinstance(venv, G1WalkVectorEnv)
+    assert venv.num_envs == 3
+    assert venv.observation_space.shape == (3, *venv.single_observation_space.shape)
+    assert venv.action_space.shape == (3, 12)
+    assert venv.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    venv.close()
+
+
+@pytest.mark.parametrize(
+    ("env_id", "kw"),
+    [
+        ("lipgym/G1WalkPush-v0", {"push_interval_range": (0.1, 0.3)}),  # pushes, DR, latency
+        (ID, {"action": "hybrid", "obs_noise": 1.0}),
+        (ID, {"action": "plan"}),
+        (ID, {"prior": "none"}),
+        (ID, {"terrain": "rough"}),
+    ],
+)
+def test_robots_make_the_transitions_of_single_envs(robot, env_id, kw):
+    """Robot i of reset(seed=s) steps exactly as a single env reset with seed s + i (threads on),
+    through an episode end and the next-step autoreset."""
+    n, seed = 3, 7
+    venv = _vec(robot, n, env_id, num_threads=2, max_episode_steps=15, **kw)
+    singles = _singles(robot, n, env_id, max_episode_steps=15, **kw)
+    obs, _ = venv.reset(seed=seed)
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], env.reset(seed=seed + i)[0])
+    rng = np.random.default_rng(0)
+    done = np.zeros(n, dtype=bool)
+    pushed = False
+    for _ in range(20):  # past the truncation at 15 steps
+        a = _actions(rng, n, venv.action_size)
+        obs, rew, term, trunc, _ = venv.step(a)
+        for i, env in enumerate(singles):
+            if done[i]:  # NextStep: this step reset robot i
+                o, r, te, tr = env.reset()[0], 0.0, False, False
+            else:
+                o, r, te, tr, _ = env.step(a[i])
+            np.testing.assert_array_equal(obs[i], o)
+            assert (rew[i], term[i], trunc[i]) == (r, te, tr)
+        done = term | trunc
+        pushed |= any(len(e.unwrapped.pushes.history) for e in singles)
+    assert pushed == env_id.endswith("Push-v0")
+    np.testing.assert_array_equal(
+        venv.envs[1].data.qpos, singles[1].unwrapped.data.qpos
+    )  # the simulation itself, not only what is observed
+    venv.close()
+
+
+def test_nan_action_raises_naming_the_robot_before_any_physics(robot):
+    venv = _vec(robot, 3)
+    venv.reset(seed=0)
+    venv.step(np.zeros((3, 12), np.float32))
+    before = [env.data.qpos.copy() for env in venv.envs]
+    times = [env.data.time for env in venv.envs]
+    a = np.zeros((3, 12), np.float32)
+    a[2, 5] = np.nan
+    with pytest.raises(ValueError, match="robot 2"):
+        venv.step(a)
+    for env, q, t in zip(venv.envs, before, times, strict=True):
+        np.testing.assert_array_equal(env.data.qpos, q)
+        assert env.data.time == t
+    with pytest.raises(ValueError, match=r"shape \(3, 12\)"):
+        venv.step(np.zeros((2, 12)))
+    venv.close()
+
+
+def test_bad_arguments_raise(robot):
+    with pytest.raises(ValueError, match="num_envs"):
+        G1WalkVectorEnv(0, robot=robot)
+    with pytest.raises(ValueError, match="num_threads"):
+        G1WalkVectorEnv(2, robot=robot, num_threads=0)
+    venv = G1WalkVectorEnv(2, robot=robot)
+    with pytest.raises(RuntimeError, match="reset"):
+        venv.step(np.zeros((2, 12)))
+    with pytest.raises(ValueError, match="seeds"):
+        venv.reset(seed=[1, 2, 3])
+    with pytest.raises(ValueError, match="command"):
+        venv.reset(seed=0, options={"command": np.zeros((3, 3))})
+    venv.close()
+
+
+def test_same_step_autoreset_reports_the_final_observation(robot):
+    n = 2
+    venv = _vec(robot, n, autoreset_mode="SameStep", max_episode_steps=5)
+    singles = _singles(robot, n, max_episode_steps=5)
+    venv.reset(seed=3)
+    for i, env in enumerate(singles):
+        env.reset(seed=3 + i)
+    for step in range(1, 8):
+        obs, _, _, trunc, info = venv.step(np.zeros((n, 12), np.float32))
+        for i, env in enumerate(singles):
+            o, _, _, tr, _ = env.step(np.zeros(12, np.float32))
+            assert trunc[i] == tr == (step == 5)
+            if tr:
+                np.testing.assert_array_equal(info["final_obs"][i], o)
+                assert info["final_info"]["_termination"][i]
+                o = env.reset()[0]
+            np.testing.assert_array_equal(obs[i], o)
+    venv.close()
+
+
+def test_disabled_autoreset_and_reset_mask(robot):
+    venv = _vec(robot, 3, autoreset_mode="Disabled")
+    obs0, _ = venv.reset(seed=1, options={"command": (0.2, 0.0, 0.0)})
+    for _ in range(3):
+        obs, *_ = venv.step(np.zeros((3, 12), np.float32))
+    t = [env.data.time for env in venv.envs]
+    mask = np.array([False, True, False])
+    obs, _ = venv.reset(seed=1, options={"reset_mask": mask, "command": (0.2, 0.0, 0.0)})
+    np.testing.assert_array_equal(obs[1], obs0[1])  # robot 1 again from seed 1 + 1
+    assert venv.envs[0].data.time == t[0] and venv.envs[2].data.time == t[2]
+    venv.close()
+
+
+def test_unbatch_info_follows_the_masks():
+    info = {"a": np.array([1, 2]), "_a": np.array([True, False]), "d": {"x": np.array([3, 4])}}
+    info["_d"] = np.array([True, True])
+    assert unbatch_info(info, 2) == [{"a": 1, "d": {"x": 3}}, {"d": {"x": 4}}]
+
+
+def test_sb3_adapter_gives_the_episodes_of_dummy_vec_env(robot):
+    """The adapter (``train.py``'s default) and SB3's DummyVecEnv of Monitor-wrapped envs, same
+    seed: the same observations, rewards, dones, terminal observations and episode stats."""
+    from agents.training.vec_env import make_vec_env
+
+    n, kw = 2, {"robot": robot, "max_episode_steps": 6}
+    ours = make_batched_vec_env(ID, n, seed=5, env_kwargs=kw)
+    ref = make_vec_env(ID, n, seed=5, env_kwargs=kw, subproc=False)
+    np.testing.assert_array_equal(ours.reset(), ref.reset())
+    rng = np.random.default_rng(1)
+    ended = 0
+    for _ in range(14):
+        a = _actions(rng, n, 12)
+        o1, r1, d1, i1 = ours.step(a)
+        o2, r2, d2, i2 = ref.step(a)
+        np.testing.assert_array_equal(o1, o2)
+        np.testing.assert_array_equal(r1, r2)
+        np.testing.assert_array_equal(d1, d2)
+        for x, y, done in zip(i1, i2, d1, strict=True):
+            assert x["termination"] == y["termination"]
+            if done:
+                ended += 1
+                np.testing.assert_array_equal(x["terminal_observation"], y["terminal_observation"])
+                assert x["TimeLimit.truncated"] == y["TimeLimit.truncated"]
+                assert x["episode"]["r"] == pytest.approx(y["episode"]["r"])
+                assert x["episode"]["l"] == y["episode"]["l"]
+    assert ended == 2 * n
+    ours.close()
+    with pytest.raises(ValueError, match="SameStep"):
+        VectorEnvAdapter(_vec(robot, 1))
