@@ -7,8 +7,9 @@ robot) and steps them in the env's own phases (``_start_step``, per controller t
 and reward of every robot are the single env's code, so robot ``i`` of
 ``reset(seed=s)`` makes exactly the transitions of a single env reset with seed ``s + i``
 (bit for bit, tested), and the physics substeps of all robots run in a pool of threads
-(``mj_step`` releases the GIL). Every action is checked before any robot is stepped: a NaN or
-infinite action raises a ``ValueError`` naming the robot.
+(``mj_step`` releases the GIL), pipelined: the robots are split into one group per thread, and
+a group's controller tick runs while the other groups' physics does. Every action is checked
+before any robot is stepped: a NaN or infinite action raises a ``ValueError`` naming the robot.
 
 Autoreset follows Gymnasium's modes (``autoreset_mode``): ``"NextStep"`` (the default, as
 ``SyncVectorEnv``: the step after an episode ended resets that robot and returns its first
@@ -202,6 +203,13 @@ class G1WalkVectorEnv(VectorEnv):
             )
         return a
 
+    def _control(self, index: list[int], active: NDArray[np.bool_]) -> None:
+        """A controller tick of the robots ``index`` that are stepping and still stable."""
+        envs = self.envs
+        for i in index:
+            if active[i] and not envs[i]._unstable:
+                envs[i]._control_tick()
+
     def _physics(self, index: list[int], active: NDArray[np.bool_]) -> None:
         """The physics substeps of the robots ``index`` that are stepping and still stable."""
         envs = self.envs
@@ -227,16 +235,20 @@ class G1WalkVectorEnv(VectorEnv):
         envs = self.envs
         for i in stepping:
             envs[i]._start_step(a[i])
-        for _ in range(self.n_ticks):
-            for i in stepping:
-                if not envs[i]._unstable:
-                    envs[i]._control_tick()
-            if self._pool is None:
+        if self._pool is None:
+            for _ in range(self.n_ticks):
+                self._control(stepping, active)
                 self._physics(stepping, active)
-            else:
-                jobs = [self._pool.submit(self._physics, c, active) for c in self._chunks]
-                for job in jobs:
-                    job.result()
+        else:  # pipelined: a group's controllers run while the other groups' physics does
+            jobs: list = [None] * len(self._chunks)
+            for _ in range(self.n_ticks):
+                for g, chunk in enumerate(self._chunks):
+                    if jobs[g] is not None:
+                        jobs[g].result()
+                    self._control(chunk, active)
+                    jobs[g] = self._pool.submit(self._physics, chunk, active)
+            for job in jobs:
+                job.result()
         infos: dict[str, Any] = {}
         rewards, terminated, truncated = self._rewards, self._terminated, self._truncated
         for i in stepping:
