@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import copy
+import pickle
+
 import mujoco
 import numpy as np
 import pytest
 
-from lipgym.control import ContactMeasurement, com_state, measure_contacts
+from lipgym.control import (
+    BatchContactMeasurement,
+    ContactMeasurement,
+    com_state,
+    com_state_batch,
+    measure_contacts,
+    measure_contacts_batch,
+)
 from lipgym.robots import LoadedRobot, reset_to_crouch
 
 # Holding robot.crouch_ctrl, the G1 sways on its ankles (≈ 0.8 Hz, lightly damped) for ≈ 2 s after
@@ -138,3 +148,172 @@ def test_sign_when_robot_geom_is_geom1(robot):
     flipped = measure_contacts(model, data, robot)
     np.testing.assert_allclose(flipped.force, force, atol=1e-9)
     np.testing.assert_allclose(flipped.zmp, zmp, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------- batches of robots
+FIELDS = (
+    "force",
+    "fz",
+    "cop",
+    "loaded",
+    "sole_centre",
+    "wrench_force",
+    "wrench_torque",
+    "total_force",
+    "total_fz",
+    "zmp",
+    "n_contacts",
+    "n_foot_contacts",
+    "non_foot_contact",
+)
+
+
+def _bits(value) -> bytes:
+    return np.asarray(value).tobytes()
+
+
+def _assert_batch_is_singles(models, datas, robot, batch: BatchContactMeasurement) -> None:
+    """Every field of robot i of ``batch`` is bit for bit its own single measurement."""
+    for i, (model, data) in enumerate(zip(models, datas, strict=True)):
+        single = measure_contacts(model, data, robot)
+        for name in FIELDS:
+            want = np.asarray(getattr(single, name))
+            got = getattr(batch, name)[i]
+            assert got.shape == want.shape, name
+            assert _bits(got.astype(want.dtype)) == _bits(want), (i, name)
+
+
+@pytest.fixture(scope="module")
+def four(robot, standing):
+    """Four robots, each with its own (perturbed) model: on both feet, on the left foot, in the
+    air, and lying on its front (hands, knees and torso on the floor)."""
+    base = robot.model
+    models = [copy.deepcopy(base) for _ in range(4)]
+    models[1].geom_friction[:, 0] *= 0.7
+    models[2].body_mass[robot.pelvis_id] *= 1.1
+    models[3].geom_friction[:, 0] *= 1.3
+    datas = []
+    for k, model in enumerate(models):
+        data = mujoco.MjData(model)
+        if k <= 1:
+            data.qpos[:] = standing.qpos
+            data.qvel[:] = standing.qvel
+        else:
+            reset_to_crouch(model, data, robot)
+        if k == 1:  # the right leg abducted: its foot leaves the floor
+            data.qpos[model.joint("right_hip_roll_joint").qposadr[0]] -= 0.2
+        elif k == 2:
+            data.qpos[2] += 1.0
+        elif k == 3:
+            data.qpos[2] = 0.12
+            data.qpos[3:7] = (np.cos(np.pi / 4), 0.0, np.sin(np.pi / 4), 0.0)
+        mujoco.mj_forward(model, data)
+        datas.append(data)
+    return models, datas
+
+
+def test_batch_of_different_robots_is_their_single_measurements(robot, four):
+    models, datas = four
+    batch = measure_contacts_batch(models, datas, robot)
+    assert batch.n_foot_contacts.tolist() == [[4, 4], [4, 0], [0, 0], [2, 2]]
+    assert batch.loaded[:3].tolist() == [[True, True], [True, False], [False, False]]
+    assert batch.non_foot_contact.tolist() == [False, False, False, True]
+    assert batch.n_contacts[2] == 0 and batch.n_contacts[3] > 16
+    assert np.isnan(batch.zmp[2]).all() and np.isnan(batch.cop[1:3]).any()
+    _assert_batch_is_singles(models, datas, robot, batch)
+    # any order, any company: the same bits per robot
+    order = [3, 1, 0, 2, 1]
+    again = measure_contacts_batch([models[i] for i in order], [datas[i] for i in order], robot)
+    for name in FIELDS:
+        assert _bits(getattr(again, name)) == _bits(getattr(batch, name)[order]), name
+
+
+def test_batch_with_reversed_and_self_contacts(robot, four):
+    """A contact listed robot-first (force sign flipped) and a robot self-contact (ignored) in a
+    batch with the others."""
+    models, datas = four
+    odd = copy.copy(datas[0])
+    con = odd.contact
+    con.geom[0] = con.geom[0, ::-1].copy()
+    con.frame[0] *= -1.0
+    con.geom[-1] = (robot.legs[0].contact_geom_ids[0], robot.legs[1].contact_geom_ids[0])
+    models5, datas5 = [*models, models[0]], [*datas, odd]
+    batch = measure_contacts_batch(models5, datas5, robot)
+    assert batch.n_contacts[4] == batch.n_contacts[0] - 1
+    _assert_batch_is_singles(models5, datas5, robot, batch)
+
+
+def test_batch_shapes_and_reuse(robot, four):
+    models, datas = four
+    out = BatchContactMeasurement(4)
+    assert measure_contacts_batch(models, datas, robot, out) is out
+    first = {name: getattr(out, name).copy() for name in FIELDS}
+    assert measure_contacts_batch(models, datas, robot, out) is out
+    shapes = {
+        "force": (4, 2, 3),
+        "fz": (4, 2),
+        "cop": (4, 2, 3),
+        "loaded": (4, 2),
+        "sole_centre": (4, 2, 3),
+        "wrench_force": (4, 2, 3),
+        "wrench_torque": (4, 2, 3),
+        "total_force": (4, 3),
+        "total_fz": (4,),
+        "zmp": (4, 2),
+        "n_contacts": (4,),
+        "n_foot_contacts": (4, 2),
+        "non_foot_contact": (4,),
+    }
+    for name, shape in shapes.items():
+        assert getattr(out, name).shape == shape, name
+        assert _bits(getattr(out, name)) == _bits(first[name]), name
+    com, vel = com_state_batch(models, datas, robot)
+    assert com.shape == vel.shape == (4, 3)
+    for i in range(4):
+        c1, v1 = com_state(models[i], datas[i], robot)
+        assert _bits(com[i]) == _bits(c1) and _bits(vel[i]) == _bits(v1)
+
+
+def test_batch_bad_input(robot, four):
+    models, datas = four
+    with pytest.raises(ValueError, match="3 models for 4 datas"):
+        measure_contacts_batch(models[:3], datas, robot)
+    with pytest.raises(ValueError, match="out holds 2 robots, got 4"):
+        measure_contacts_batch(models, datas, robot, BatchContactMeasurement(2))
+    with pytest.raises(ValueError, match="n >= 1"):
+        BatchContactMeasurement(0)
+    with pytest.raises(ValueError, match="3 models for 4 datas"):
+        com_state_batch(models[:3], datas, robot)
+    other = mujoco.MjModel.from_xml_string(
+        "<mujoco><worldbody><geom type='plane' size='1 1 1'/></worldbody></mujoco>"
+    )
+    with pytest.raises(ValueError, match="bodies"):
+        measure_contacts_batch([*models[:3], other], [*datas[:3], mujoco.MjData(other)], robot)
+    with pytest.raises(AttributeError):
+        BatchContactMeasurement(4).zmp = np.zeros((4, 2))  # refilled in place, not reassigned
+
+
+def test_copied_batch_is_refilled(robot, four):
+    models, datas = four
+    batch = measure_contacts_batch(models, datas, robot)
+    for twin in (copy.deepcopy(batch), pickle.loads(pickle.dumps(batch))):
+        assert _bits(twin.cop) == _bits(batch.cop)
+        twin.force[:] = 0.0
+        twin.fz[:] = 0.0
+        measure_contacts_batch(models, datas, robot, twin)
+        for name in FIELDS:
+            assert _bits(getattr(twin, name)) == _bits(getattr(batch, name)), name
+
+
+def test_single_measurement_follows_reassigned_and_copied_arrays(robot, standing):
+    out = ContactMeasurement()
+    measure_contacts(robot.model, standing, robot, out)
+    zmp = out.zmp.copy()
+    out.zmp = np.zeros(2)  # a new array: refilled on the next call
+    measure_contacts(robot.model, standing, robot, out)
+    np.testing.assert_array_equal(out.zmp, zmp)
+    twin = copy.deepcopy(out)
+    twin.fz[:] = 0.0
+    measure_contacts(robot.model, standing, robot, twin)
+    np.testing.assert_array_equal(twin.fz, out.fz)
+    assert twin.zmp is not out.zmp

@@ -11,7 +11,15 @@ from lipgym.control.presets import (
     preset_name,
 )
 from lipgym.control.recovery import RecoveryConfig, RecoveryStepper
-from lipgym.control.sensors import UNLOADED_FZ, ContactMeasurement, com_state, measure_contacts
+from lipgym.control.sensors import (
+    UNLOADED_FZ,
+    BatchContactMeasurement,
+    ContactMeasurement,
+    com_state,
+    com_state_batch,
+    measure_contacts,
+    measure_contacts_batch,
+)
 from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
 
@@ -21,6 +29,7 @@ __all__ = [
     "DEFAULT_PRESET",
     "UNLOADED_FZ",
     "AnalyticalController",
+    "BatchContactMeasurement",
     "ContactMeasurement",
     "ControlOutput",
     "ControllerConfig",
@@ -36,7 +45,9 @@ __all__ = [
     "StepAdjuster",
     "WholeBodyIK",
     "com_state",
+    "com_state_batch",
     "controller_preset",
     "measure_contacts",
+    "measure_contacts_batch",
     "preset_name",
 ]
