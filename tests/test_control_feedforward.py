@@ -7,6 +7,8 @@ import numpy as np
 import pytest
 
 from lipgym.control import StaticFeedforward, WholeBodyIK, measure_contacts
+from lipgym.control.feedforward import BatchStaticFeedforward
+from lipgym.control.ik import BatchWholeBodyIK
 from lipgym.robots import LoadedRobot, reset_to_crouch
 
 SETTLE_S = 2.5  # the crouch sways ≈ 2 s on its ankles before it stands still
@@ -133,3 +135,39 @@ def test_rejects_moving_data(robot, standing):
     mujoco.mj_forward(robot.model, data)
     with pytest.raises(ValueError):
         ff.torques(data, np.zeros((2, 3)), np.zeros((2, 3)))
+
+
+def test_batch_equals_single_robots_bit_for_bit(robot):
+    """Three robots in different poses and loads (double support, the right foot loaded with a
+    contact torque, the left foot only) against three batch-of-one calls."""
+    ik = BatchWholeBodyIK(robot, 3)
+    com, pelvis, feet, rot = ik.task_values()
+    com[1, :2] += (0.02, -0.03)
+    feet[2, 1, 2] += 0.04  # robot 2: right foot lifted
+    for _ in range(3):
+        ik.solve(com, pelvis, feet, rot)
+    rng = np.random.default_rng(0)
+    forces = rng.normal(size=(3, 2, 3)) + (0.0, 0.0, 150.0)
+    forces[2, 1] = 0.0  # skipped
+    points = rng.normal(scale=0.05, size=(3, 2, 3))
+    batch = BatchStaticFeedforward(robot, 3)
+    for moments in (None, rng.normal(size=(3, 2, 3))):
+        tau = batch.torques(ik.datas, forces, points, moments)
+        assert tau.shape == (3, 12) and batch.base_residual.shape == (3, 6)
+        for i, data in enumerate(ik.datas):
+            ff = StaticFeedforward(robot)
+            m = None if moments is None else moments[i]
+            np.testing.assert_array_equal(tau[i], ff.torques(data, forces[i], points[i], m))
+            np.testing.assert_array_equal(batch.generalized[i], ff.generalized)
+            np.testing.assert_array_equal(batch.gravity[i], ff.gravity)
+            np.testing.assert_array_equal(batch.base_residual[i], ff.base_residual)
+    with pytest.raises(ValueError, match="forces"):
+        batch.torques(ik.datas, forces[0], points)
+    with pytest.raises(ValueError, match="points"):
+        batch.torques(ik.datas, forces, points[:2])
+    with pytest.raises(ValueError, match="moments"):
+        batch.torques(ik.datas, forces, points, np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="datas"):
+        batch.torques(ik.datas[:2], forces, points)
+    with pytest.raises(ValueError, match="forces"):
+        StaticFeedforward(robot).torques(ik.datas[0], forces, points[0])

@@ -1,4 +1,5 @@
-"""Whole-body IK on the G1: fixed point, convergence along trajectories, velocities, limits."""
+"""Whole-body IK on the G1: fixed point, convergence along trajectories, velocities, limits, and
+the batched solver against single-robot solves."""
 
 from __future__ import annotations
 
@@ -7,6 +8,7 @@ import numpy as np
 import pytest
 
 from lipgym.control import IKConfig, WholeBodyIK
+from lipgym.control.ik import BatchIKResult, BatchWholeBodyIK, IKResult
 from lipgym.robots import LoadedRobot
 
 
@@ -160,3 +162,134 @@ def test_reset_and_config_validation(robot, ik, crouch):
         ik.reset(np.zeros(3))
     with pytest.raises(ValueError):
         IKConfig(tol=0.0)
+
+
+# --- batched solver ---------------------------------------------------------------------------
+
+
+def _rx(roll: float) -> np.ndarray:
+    c, s = np.cos(roll), np.sin(roll)
+    return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+
+
+def _four_robots(crouch, tick: int):
+    """Targets of 4 robots at ``tick``: 0 the crouch (a fixed point: no step), 1 moving along
+    the trajectory (a step or two), 2 the whole move at once (several steps), 3 the right foot
+    rolled 0.3 rad (the ankle roll at its limit: clipped, max_iters, not converged)."""
+    com0, pelvis0, feet0, rot0 = crouch
+    rolled = rot0.copy()
+    rolled[1] = _rx(0.3) @ rot0[1]
+    per_robot = [
+        crouch,
+        _targets(crouch, 0.05 * (tick + 1)),
+        _targets(crouch, 1.0),
+        (com0, pelvis0, feet0, rolled),
+    ]
+    return [np.stack([t[k] for t in per_robot]) for k in range(4)]
+
+
+def _rates(tick: int) -> list[np.ndarray]:
+    rng = np.random.default_rng(tick)
+    return [rng.normal(size=(4, 3)), rng.normal(size=(4, 3))] + [
+        rng.normal(size=(4, 2, 3)) for _ in range(2)
+    ]
+
+
+def _assert_same(batch: BatchIKResult, i: int, single: IKResult) -> None:
+    row = IKResult.from_batch(batch, i)
+    for name in IKResult.__dataclass_fields__:
+        a, b = getattr(row, name), getattr(single, name)
+        assert np.array_equal(a, b), (i, name, a, b)
+        assert type(a) is type(b), (i, name)
+
+
+@pytest.mark.parametrize("extrapolate", [True, False])
+def test_batch_equals_single_robots_bit_for_bit(robot, crouch, extrapolate):
+    cfg = IKConfig(extrapolate=extrapolate)
+    batch = BatchWholeBodyIK(robot, 4, cfg)
+    singles = [WholeBodyIK(robot, cfg) for _ in range(4)]
+    seen_iters, seen_clipped = set(), False
+    for tick in range(6):
+        targets = _four_robots(crouch, tick)
+        res = batch.solve(*targets)
+        assert res.qpos.shape == (4, robot.model.nq) and res.leg_qpos.shape == (4, 12)
+        assert res.iterations.shape == res.converged.shape == res.clipped.shape == (4,)
+        assert res.foot_pos_error.shape == res.foot_rot_error.shape == (4, 2)
+        rates = _rates(tick)
+        qd = batch.velocities(*rates)
+        assert qd.shape == (4, 12) and batch.base_velocity.shape == (4, 6)
+        for i, ik in enumerate(singles):
+            single = ik.solve(*(t[i] for t in targets))
+            _assert_same(res, i, single)
+            np.testing.assert_array_equal(batch.datas[i].qpos, ik.data.qpos)
+            np.testing.assert_array_equal(qd[i], ik.velocities(*(r[i] for r in rates)))
+            np.testing.assert_array_equal(batch.base_velocity[i], ik.base_velocity)
+        seen_iters.update(res.iterations.tolist())
+        seen_clipped |= bool(res.clipped[3] > 0)
+        if tick == 0:
+            assert res.iterations[0] == 0 and res.converged[0]  # converged before any step
+            assert 0 < res.iterations[1] < res.iterations[2]
+            assert res.iterations[3] == cfg.max_iters and not res.converged[3]
+    assert seen_clipped and {0, cfg.max_iters} <= seen_iters
+    # the task values agree too
+    for a, b in zip(batch.task_values(), singles[3].task_values(), strict=True):
+        np.testing.assert_array_equal(a[3], b)
+
+
+def test_reset_mask_touches_only_the_masked_robots(robot, crouch):
+    batch = BatchWholeBodyIK(robot, 4)
+    singles = [WholeBodyIK(robot) for _ in range(4)]
+    for tick in range(3):
+        targets = _four_robots(crouch, tick)
+        batch.solve(*targets)
+        for i, ik in enumerate(singles):
+            ik.solve(*(t[i] for t in targets))
+    before = np.array([d.qpos for d in batch.datas])
+    qpos = np.tile(robot.crouch_qpos, (4, 1))
+    qpos[:, 2] -= 0.01  # a lower pelvis
+    batch.reset(qpos, mask=np.array([True, False, True, False]))
+    after = np.array([d.qpos for d in batch.datas])
+    np.testing.assert_array_equal(after[[0, 2]], qpos[[0, 2]])
+    np.testing.assert_array_equal(after[[1, 3]], before[[1, 3]])
+    singles[0].reset(qpos[0])
+    singles[2].reset(qpos[2])
+    # the reset robots start afresh (no secant step), the others carry on
+    targets = _four_robots(crouch, 3)
+    res = batch.solve(*targets)
+    for i, ik in enumerate(singles):
+        _assert_same(res, i, ik.solve(*(t[i] for t in targets)))
+    batch.reset()
+    np.testing.assert_array_equal(np.array([d.qpos for d in batch.datas])[1], robot.crouch_qpos)
+
+
+def test_bad_shapes_raise_naming_the_argument(robot, crouch):
+    batch = BatchWholeBodyIK(robot, 2)
+    com, pelvis, feet, rot = (np.stack([t, t]) for t in crouch)
+    good = {"com": com, "pelvis_rot": pelvis, "foot_pos": feet, "foot_rot": rot}
+    for name in good:
+        bad = dict(good, **{name: good[name][0]})  # the single-robot shape
+        with pytest.raises(ValueError, match=name):
+            batch.solve(**bad)
+    batch.solve(**good)
+    vel = {
+        "com_vel": np.zeros((2, 3)),
+        "pelvis_angvel": np.zeros((2, 3)),
+        "foot_vel": np.zeros((2, 2, 3)),
+        "foot_angvel": np.zeros((2, 2, 3)),
+    }
+    for name in vel:
+        with pytest.raises(ValueError, match=name):
+            batch.velocities(**dict(vel, **{name: np.zeros((3, 3))}))
+    with pytest.raises(ValueError, match="qpos"):
+        batch.reset(robot.crouch_qpos)  # (nq,), not (2, nq)
+    with pytest.raises(ValueError, match="mask"):
+        batch.reset(mask=np.array([1, 0]))
+    with pytest.raises(ValueError, match="mask"):
+        batch.reset(mask=np.array([True]))
+    with pytest.raises(ValueError, match="n must"):
+        BatchWholeBodyIK(robot, 0)
+    single = WholeBodyIK(robot)
+    with pytest.raises(ValueError, match="foot_rot"):
+        single.solve(crouch[0], crouch[1], crouch[2], crouch[3][0])
+    with pytest.raises(ValueError, match="foot_vel"):
+        single.velocities(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros((2, 3)))

@@ -1,8 +1,9 @@
-"""Control layer: measured contacts and CoM, stabilizer, whole-body IK, analytical controller."""
+"""Control layer: measured contacts and CoM, stabilizer, whole-body IK (single and batched),
+analytical controller."""
 
 from lipgym.control.controller import AnalyticalController, ControllerConfig, ControlOutput
-from lipgym.control.feedforward import StaticFeedforward
-from lipgym.control.ik import IKConfig, IKResult, WholeBodyIK
+from lipgym.control.feedforward import BatchStaticFeedforward, StaticFeedforward
+from lipgym.control.ik import BatchIKResult, BatchWholeBodyIK, IKConfig, IKResult, WholeBodyIK
 from lipgym.control.presets import (
     CLASSIC_PRESET,
     CONTROLLER_PRESETS,
@@ -21,6 +22,9 @@ __all__ = [
     "DEFAULT_PRESET",
     "UNLOADED_FZ",
     "AnalyticalController",
+    "BatchIKResult",
+    "BatchStaticFeedforward",
+    "BatchWholeBodyIK",
     "ContactMeasurement",
     "ControlOutput",
     "ControllerConfig",

@@ -11,35 +11,46 @@ and J_p,i / J_r,i the translational / rotational Jacobians of the foot body at p
 The six floating-base rows of the same vector are the wrench imbalance: zero when the given forces
 carry the robot's weight and balance the moments about the CoM, so they tell whether a force
 distribution is consistent. World frame, SI units (N, N·m, m).
+
+:class:`BatchStaticFeedforward` does it for N robots (one ``MjData`` each, e.g. the datas of a
+:class:`lipgym.control.ik_batch.BatchWholeBodyIK`): the MuJoCo calls run per robot, the rest on
+(N, ...) arrays; :class:`StaticFeedforward` is a batch of one with single-robot shapes.
 """
 
 from __future__ import annotations
+
+from collections.abc import Sequence
 
 import mujoco
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lipgym.control.ik_config import as_shape
 from lipgym.robots.model import LoadedRobot
 
-__all__ = ["StaticFeedforward"]
+__all__ = ["BatchStaticFeedforward", "StaticFeedforward"]
 
 _F64 = NDArray[np.float64]
 
 
-class StaticFeedforward:
-    """Leg torque feed-forward τ = [g(q) − Σ Jᵀ F]_legs from desired foot forces.
+class BatchStaticFeedforward:
+    """Leg torque feed-forward τ = [g(q) − Σ Jᵀ F]_legs from desired foot forces, N robots.
 
     Args:
         robot: the loaded robot (model, leg dofs, foot bodies).
+        n: number of robots N (>= 1).
 
     Attributes:
-        generalized: (nv,) g(q) − Σ Jᵀ[F; M] of the last call (N, N·m). Rows 0:3 are the free
-            joint's linear dofs (world frame), rows 3:6 its angular dofs (pelvis frame): the base
+        generalized: (N, nv) g(q) − Σ Jᵀ[F; M] of the last call (N, N·m). Columns 0:3 are the free
+            joint's linear dofs (world frame), 3:6 its angular dofs (pelvis frame): the base
             wrench imbalance, ≈ 0 for a consistent force distribution.
-        gravity: (nv,) g(q) of the last call (N, N·m).
+        gravity: (N, nv) g(q) of the last call (N, N·m).
     """
 
-    def __init__(self, robot: LoadedRobot) -> None:
+    def __init__(self, robot: LoadedRobot, n: int) -> None:
+        if not isinstance(n, (int, np.integer)) or n < 1:
+            raise ValueError(f"n must be a positive int, got {n!r}")
+        self.n = n = int(n)
         self.robot = robot
         self.model = robot.model
         nv = self.model.nv
@@ -49,16 +60,123 @@ class StaticFeedforward:
         adr = robot.leg_dof_adr
         contiguous = bool(np.all(np.diff(adr) == 1))
         self._legs = slice(int(adr[0]), int(adr[-1]) + 1) if contiguous else adr
-        self._neg_force = np.zeros((2, 3))
-        self._neg_moment = np.zeros((2, 3))
-        self.generalized = np.zeros(nv)
-        self.gravity = np.zeros(nv)
+        self._neg_force = np.zeros((n, 2, 3))
+        self._neg_moment = np.zeros((n, 2, 3))
+        self._points = np.zeros((n, 2, 3))
+        self.generalized = np.zeros((n, nv))
+        self.gravity = np.zeros((n, nv))
+        # per robot and side: (−F, −M, p) views (the buffers never move)
+        self._wrench_v = [
+            tuple(zip(f, m, p, strict=True))
+            for f, m, p in zip(self._neg_force, self._neg_moment, self._points, strict=True)
+        ]
+        self._gen_v = list(self.generalized)
+
+    @property
+    def base_residual(self) -> _F64:
+        """(N, 6) floating-base columns of :attr:`generalized`: net force (N, world), moment
+        (N·m, pelvis frame) the given forces leave unbalanced."""
+        return self.generalized[:, self._base : self._base + 6]
+
+    def torques(
+        self,
+        datas: Sequence[mujoco.MjData],
+        forces: ArrayLike,
+        points: ArrayLike,
+        moments: ArrayLike | None = None,
+    ) -> _F64:
+        """Leg joint torques (N, 12) (N·m, left then right, leg joint order) holding the poses.
+
+        Args:
+            datas: N ``MjData`` at the configurations, with ``mj_kinematics`` and ``mj_comPos``
+                run and zero ``qvel``/``cvel`` — e.g. :attr:`BatchWholeBodyIK.datas` after a
+                solve (not the simulation's data, whose velocities are not zero).
+            forces: (N, 2, 3) force the floor applies on the left / right foot (N, world); a
+                zero row (swing foot) is skipped.
+            points: (N, 2, 3) world points where those forces act (m), e.g. the desired CoPs.
+            moments: optional (N, 2, 3) contact torques about ``points`` (N·m, world).
+
+        Returns:
+            τ (N, 12) = [g(q) − Σ Jᵀ F]_legs; :attr:`generalized` holds all nv columns.
+        """
+        n = self.n
+        if len(datas) != n:
+            raise ValueError(f"datas must hold {n} MjData, got {len(datas)}")
+        return self._torques(
+            datas,
+            as_shape("forces", forces, (n, 2, 3)),
+            as_shape("points", points, (n, 2, 3)),
+            None if moments is None else as_shape("moments", moments, (n, 2, 3)),
+        )
+
+    def _torques(
+        self,
+        datas: Sequence[mujoco.MjData],
+        forces: _F64,
+        points: _F64,
+        moments: _F64 | None,
+    ) -> _F64:
+        """:meth:`torques` on float arrays of the right shapes."""
+        model = self.model
+        if np.count_nonzero(np.array([d.qvel for d in datas])) or np.count_nonzero(
+            np.array([d.cvel for d in datas])
+        ):
+            raise ValueError("static inverse dynamics needs data with zero qvel and cvel")
+        neg_f, neg_m = self._neg_force, self._neg_moment
+        np.negative(forces, out=neg_f)
+        self._points[:] = points
+        if moments is None:
+            neg_m[:] = 0.0
+            loaded = neg_f.any(axis=2).tolist()
+        else:
+            np.negative(moments, out=neg_m)
+            loaded = (neg_f.any(axis=2) | neg_m.any(axis=2)).tolist()
+        rne, gen_v = mujoco.mj_rne, self._gen_v
+        for d, g in zip(datas, gen_v, strict=True):
+            rne(model, d, 0, g)  # qvel = 0: gravity only
+        self.gravity[:] = self.generalized
+        apply_ft, (left, right) = mujoco.mj_applyFT, self._feet
+        for d, g, (wl, wr), (ll, lr) in zip(datas, gen_v, self._wrench_v, loaded, strict=True):
+            if ll:  # adds Jᵀ(−F) + J_rᵀ(−M) at the point
+                apply_ft(model, d, *wl, left, g)
+            if lr:
+                apply_ft(model, d, *wr, right, g)
+        return self.generalized[:, self._legs].copy()
+
+
+class StaticFeedforward:
+    """Leg torque feed-forward τ = [g(q) − Σ Jᵀ F]_legs from desired foot forces: a
+    :class:`BatchStaticFeedforward` of one robot with single-robot shapes.
+
+    Args:
+        robot: the loaded robot (model, leg dofs, foot bodies).
+
+    Attributes:
+        batch: the underlying :class:`BatchStaticFeedforward` (N = 1).
+    """
+
+    def __init__(self, robot: LoadedRobot) -> None:
+        self.batch = BatchStaticFeedforward(robot, 1)
+        self.robot = robot
+        self.model = robot.model
+
+    @property
+    def generalized(self) -> _F64:
+        """(nv,) g(q) − Σ Jᵀ[F; M] of the last call (N, N·m). Rows 0:3 are the free joint's
+        linear dofs (world frame), rows 3:6 its angular dofs (pelvis frame): the base wrench
+        imbalance, ≈ 0 for a consistent force distribution."""
+        return self.batch.generalized[0]
+
+    @property
+    def gravity(self) -> _F64:
+        """(nv,) g(q) of the last call (N, N·m)."""
+        return self.batch.gravity[0]
 
     @property
     def base_residual(self) -> _F64:
         """(6,) floating-base rows of :attr:`generalized`: net force (N, world), moment (N·m,
         pelvis frame) the given forces leave unbalanced."""
-        return self.generalized[self._base : self._base + 6]
+        return self.batch.base_residual[0]
 
     def torques(
         self,
@@ -81,24 +199,10 @@ class StaticFeedforward:
         Returns:
             τ (12,) = [g(q) − Σ Jᵀ F]_legs; :attr:`generalized` holds all nv rows.
         """
-        model = self.model
-        if data.qvel.any() or data.cvel.any():
-            raise ValueError("static inverse dynamics needs data with zero qvel and cvel")
-        gen, neg_f, neg_m = self.generalized, self._neg_force, self._neg_moment
-        np.negative(forces, out=neg_f)
-        p = np.ascontiguousarray(points, dtype=float)
-        if moments is None:
-            neg_m[:] = 0.0
-        else:
-            np.negative(moments, out=neg_m)
-        mujoco.mj_rne(model, data, 0, gen)  # qvel = 0: gravity only
-        self.gravity[:] = gen
-        loaded = (
-            neg_f.any(axis=1).tolist()
-            if moments is None
-            else (neg_f.any(axis=1) | neg_m.any(axis=1)).tolist()
+        tau = self.batch._torques(
+            (data,),
+            as_shape("forces", forces, (2, 3))[None],
+            as_shape("points", points, (2, 3))[None],
+            None if moments is None else as_shape("moments", moments, (2, 3))[None],
         )
-        for side, body in enumerate(self._feet):
-            if loaded[side]:  # adds Jᵀ(−F) + J_rᵀ(−M) at the point
-                mujoco.mj_applyFT(model, data, neg_f[side], neg_m[side], p[side], body, gen)
-        return gen[self._legs].copy()
+        return tau[0]
