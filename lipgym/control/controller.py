@@ -20,18 +20,18 @@ boundedness constraint
 from __future__ import annotations
 
 import math
-import time
 from dataclasses import dataclass, field
+from types import SimpleNamespace
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.control.feedforward import StaticFeedforward
-from lipgym.control.ik import IKConfig, IKResult, WholeBodyIK
+from lipgym.control.batch_controller import BatchAnalyticalController, stack_references
+from lipgym.control.ik import IKConfig, IKResult
 from lipgym.control.recovery import RecoveryConfig, RecoveryStepper
-from lipgym.control.sensors import ContactMeasurement, com_state, measure_contacts
-from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
+from lipgym.control.sensors import BatchContactMeasurement, ContactMeasurement
+from lipgym.control.stabilizer import StabilizerConfig, StabilizerOutput
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
 from lipgym.errors import ConfigError
 from lipgym.gait import Command, GaitConfig, GaitPlanner, GaitReference
@@ -99,11 +99,6 @@ class ControlOutput:
     tick_time: float  # wall time of this tick (s)
 
 
-def _rot_z(yaw: float) -> NDArray[np.float64]:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
 def pelvis_tilt(data: mujoco.MjData, qadr: int, dadr: int) -> tuple[NDArray, NDArray]:
     """Pelvis (roll, pitch) (rad) w.r.t. gravity in the pelvis frame, and their rates (rad/s)."""
     q = data.qpos[qadr + 3 : qadr + 7]
@@ -118,76 +113,62 @@ def pelvis_tilt(data: mujoco.MjData, qadr: int, dadr: int) -> tuple[NDArray, NDA
 
 
 class AnalyticalController:
-    """Plan → stabilizer → whole-body IK → joint targets, for one robot.
+    """Plan → stabilizer → whole-body IK → joint targets, for one robot: robot ``index`` of a
+    :class:`~lipgym.control.batch_controller.BatchAnalyticalController` (its own batch of one
+    by default), so a single robot and a batch of them run one implementation.
 
     Args:
         robot: the loaded robot (its model's gains are the spec's).
-        config: controller settings.
+        config: controller settings (ignored when ``batch`` is given: the batch's).
+        batch: the batch this robot is one of (default: a new batch of one).
+        index: the robot's index in ``batch``.
 
     Call :meth:`reset` at the start of an episode, then :meth:`step` every ``control_dt``.
     """
 
-    def __init__(self, robot: LoadedRobot, config: ControllerConfig | None = None) -> None:
+    def __init__(
+        self,
+        robot: LoadedRobot,
+        config: ControllerConfig | None = None,
+        batch: BatchAnalyticalController | None = None,
+        index: int = 0,
+    ) -> None:
+        if batch is None:
+            batch = BatchAnalyticalController(robot, config, 1)
+        if not 0 <= index < batch.n:
+            raise ValueError(f"index must be in [0, {batch.n}), got {index}")
+        self.batch = batch
+        self.index = index
         self.robot = robot
-        self.config = ControllerConfig() if config is None else config
-        model = robot.model
-        n_sub = self.config.control_dt / model.opt.timestep
-        if abs(n_sub - round(n_sub)) > 1e-6:
-            raise ConfigError(
-                f"control_dt ({self.config.control_dt}) must be a multiple of the physics "
-                f"timestep ({model.opt.timestep})"
-            )
-        self.substeps = round(n_sub)
-        self.ik = WholeBodyIK(robot, self.config.ik)
-        self.ff = StaticFeedforward(robot)
-        half = np.mean([leg.sole.half_size for leg in robot.legs], axis=0)
-        self.stabilizer = Stabilizer(self.config.stabilizer, half, self.config.control_dt)
-        self.adjuster = StepAdjuster(self.config.step_adjust, self.config.gait)
-        self.recovery = RecoveryStepper(self.config.recovery, self.config.gait)
+        self.config = batch.config
+        self.substeps = batch.substeps
         self.contacts = ContactMeasurement()
         self._obs_contacts = ContactMeasurement()
-        self._cache: tuple | None = None
-        self._ik_cache: tuple | None = None
-        self._tick = -1
-        spec = robot.spec
-        self._kp = np.tile(np.asarray(spec.leg_kp), 2)
-        self._kd = np.tile(np.asarray(spec.leg_kd), 2)
-        self._ff_mask = np.tile(np.array([1.0, 1.0, 1.0, 1.0, 0.0, 0.0]), 2)
-        self._leg_act = robot.leg_actuator_ids
-        root = int(model.body_jntadr[robot.pelvis_id])
-        self._qadr = int(model.jnt_qposadr[root])
-        self._dadr = int(model.jnt_dofadr[root])
-        self._sole_c = np.array([leg.sole.centre for leg in robot.legs])
-        self._mass = robot.mass
-        self.planner: GaitPlanner | None = None
-        self.t0 = 0.0
-        self._ctrl = robot.crouch_ctrl.copy()
-        self._was_contact = [True, True]
+
+    @property
+    def planner(self) -> GaitPlanner | None:
+        """This robot's gait planner (``None`` before :meth:`reset`)."""
+        return self.batch.planners[self.index]
+
+    @property
+    def adjuster(self) -> StepAdjuster:
+        """This robot's online step adjustment."""
+        return self.batch.adjusters[self.index]
+
+    @property
+    def recovery(self) -> RecoveryStepper:
+        """This robot's recovery stepping."""
+        return self.batch.recoveries[self.index]
+
+    @property
+    def t0(self) -> float:
+        """Simulation time (s) of the plan's t = 0."""
+        return float(self.batch.t0[self.index])
 
     # ------------------------------------------------------------------ episode
     def reset(self, data: mujoco.MjData, command: Command | None = None) -> None:
         """Start walking from the current (standing) state of ``data`` with ``command``."""
-        model = self.robot.model
-        mujoco.mj_forward(model, data)
-        self.t0 = float(data.time)
-        com, com_vel = com_state(model, data, self.robot)
-        feet = []
-        for leg in self.robot.legs:
-            sole = leg.sole.to_world(data.xpos[leg.foot_body_id], data.xmat[leg.foot_body_id])
-            r = data.xmat[leg.foot_body_id].reshape(3, 3)
-            feet.append(np.array([sole[0], sole[1], math.atan2(r[1, 0], r[0, 0])]))
-        self.planner = GaitPlanner(
-            self.config.gait, feet[0], feet[1], com[:2], com_vel[:2], t0=0.0, command=command
-        )
-        self.stabilizer.reset()
-        self.adjuster.reset()
-        self.recovery.reset()
-        self._cache = None
-        self._ik_cache = None
-        self._tick = -1
-        self.ik.reset(np.array(data.qpos))
-        self._was_contact = [True, True]
-        self._com_height = float(com[2])
+        self.batch.reset(self.index, data, command)
 
     def set_command(self, command: Command, data: mujoco.MjData) -> None:
         """Change the velocity command from now on (C¹ CoM reference)."""
@@ -199,76 +180,28 @@ class AnalyticalController:
 
     def time(self, data: mujoco.MjData) -> float:
         """Plan time (s) of ``data``."""
-        return float(data.time) - self.t0
+        return float(data.time) - float(self.batch.t0[self.index])
 
     def _require(self) -> GaitPlanner:
-        if self.planner is None:
-            raise RuntimeError("call reset() before using the controller")
-        return self.planner
+        return self.batch.planner(self.index)
+
+    def _alone(self) -> None:
+        if self.batch.n != 1:
+            raise RuntimeError(
+                "this robot is one of a batch: step the batch "
+                "(BatchAnalyticalController.step), not one of its robots"
+            )
 
     # ------------------------------------------------------------------ tick
-    def _whole_body(
-        self,
-        ref: GaitReference,
-        stab: StabilizerOutput,
-        planner: GaitPlanner,
-        yaw_error: NDArray[np.float64] | None = None,
-    ):
-        """IK for the plan's targets corrected by the stabilizer (and each foot's yaw by
-        ``yaw_error`` (2,), rad); returns ``(ik, q (12,), q̇ (12,), τ_ff (12,))`` (zeros for
-        the feed-forward terms that are off)."""
-        com_t = np.array([*(ref.com_pos + stab.com_offset), self._com_height])
-        foot_pos = np.zeros((2, 3))
-        foot_rot = np.zeros((2, 3, 3))
-        foot_vel = np.zeros((2, 3))
-        foot_w = np.zeros((2, 3))
-        for i in (0, 1):
-            rot = _rot_z(ref.feet[i, 3] + (0.0 if yaw_error is None else yaw_error[i]))
-            off = rot @ self._sole_c[i]
-            sole = ref.feet[i, :3].copy()
-            sole[2] += stab.foot_dz[i]
-            foot_pos[i] = sole - off
-            foot_rot[i] = rot
-            wz = foot_w[i, 2] = ref.feet_rate[i, 3]
-            # body-origin velocity = sole velocity − ω × (sole offset), ω = (0, 0, wz)
-            foot_vel[i] = ref.feet_rate[i, :3] - np.array([-wz * off[1], wz * off[0], 0.0])
-        ik = self.ik.solve(com_t, _rot_z(ref.pelvis_yaw), foot_pos, foot_rot)
-        q = ik.leg_qpos.copy()
-        qd = np.zeros(12)
-        tau = np.zeros(12)
-        if self.config.velocity_feedforward:
-            qd = self.ik.velocities(
-                np.array([*ref.com_vel, 0.0]),
-                np.array([0.0, 0.0, ref.pelvis_yaw_rate]),
-                foot_vel,
-                foot_w,
-            )
-        if self.config.torque_feedforward:
-            forces = np.zeros((2, 3))
-            points = np.zeros((2, 3))
-            share = (stab.force_ratio, 1.0 - stab.force_ratio)
-            for i in (0, 1):
-                if ref.contact[i]:
-                    forces[i, :2] = share[i] * self._mass * ref.com_acc
-                    forces[i, 2] = share[i] * self._mass * planner.config.g
-                points[i, :2] = stab.cop_desired[i]
-            tau = self.ff.torques(self.ik.data, forces, points)
-        return ik, q, qd, tau
-
     def _stance_yaw_error(
         self, data: mujoco.MjData, ref: GaitReference, contacts: ContactMeasurement
     ) -> NDArray[np.float64]:
         """(2,) ``stance_yaw_feedback`` × (measured − planned) yaw (rad, wrapped) of each foot
-        planned in contact and loaded (above the stabilizer's ``foot_damping_min_load``); 0 for
-        the others."""
-        out = np.zeros(2)
-        min_load = self.config.stabilizer.foot_damping_min_load
-        for i, leg in enumerate(self.robot.legs):
-            if ref.contact[i] and contacts.fz[i] > min_load:
-                m = data.xmat[leg.foot_body_id]
-                d = math.atan2(m[3], m[0]) - ref.feet[i, 3]
-                out[i] = self.config.stance_yaw_feedback * math.remainder(d, 2 * math.pi)
-        return out
+        planned in contact and loaded; 0 for the others (the batch's, for this robot)."""
+        self._alone()
+        r = stack_references([ref])
+        fz = SimpleNamespace(fz=np.asarray(contacts.fz)[None])
+        return self.batch._stance_yaw_error([data], [0], r, fz)[0]
 
     def observe(
         self, data: mujoco.MjData
@@ -277,14 +210,10 @@ class AnalyticalController:
 
         Returns ``(ref, contacts, com (3,), com_vel (3,))``; ``contacts`` is a fresh measurement.
         """
-        planner = self._require()
-        model, robot = self.robot.model, self.robot
-        contacts = measure_contacts(model, data, robot, out=self._obs_contacts)
-        com, com_vel = com_state(model, data, robot)
-        ref = planner.reference(self.time(data))
-        # the next step() at the same instant reuses these (nothing moved in between)
-        self._cache = (float(data.time), planner.plan, ref, contacts, com, com_vel)
-        return ref, contacts, com, com_vel
+        model = self.robot.model
+        (ref,), batch_contacts, com, com_vel = self.batch.observe([self.index], [model], [data])
+        contacts = _single(batch_contacts, self._obs_contacts)
+        return ref, contacts, com[0].copy(), com_vel[0].copy()
 
     def step(
         self, data: mujoco.MjData, zmp_offset: NDArray[np.float64] | None = None
@@ -294,75 +223,41 @@ class AnalyticalController:
         ``zmp_offset`` (2,) (m, world) shifts the ZMP the stabilizer aims at (a plan-space
         residual); the DCM reference is the plan's, so the CoM reference stays the bounded one.
         """
-        tic = time.perf_counter()
-        planner = self._require()
-        model, robot = self.robot.model, self.robot
-        t = self.time(data)
-        planner.update(t)
-        cache, self._cache = self._cache, None
-        if cache is not None and cache[0] == float(data.time) and cache[1] is planner.plan:
-            ref, contacts, com, com_vel = cache[2:]
-        else:
-            contacts = measure_contacts(model, data, robot, out=self.contacts)
-            com, com_vel = com_state(model, data, robot)
-            ref = planner.reference(t)
-        # touchdown events: online step adjustment from the measured state
-        now = ref.contact.tolist()
-        was = self._was_contact
-        touchdown = (now[0] and not was[0]) or (now[1] and not was[1])
-        self._was_contact = now
-        if self.config.step_adjust.enabled and self.adjuster.update(
-            planner, t, com[:2], com_vel[:2], touchdown=touchdown
-        ):
-            ref = planner.reference(t)
-        if self.config.recovery.enabled and self.recovery.update(planner, t, com, com_vel, ref.dcm):
-            ref = planner.reference(t)
-        tilt, tilt_rate = pelvis_tilt(data, self._qadr, self._dadr)
-        omega = planner.config.omega
-        soles = contacts.sole_centre
-        stab = self.stabilizer.step(
-            omega=omega,
-            zmp_ref=ref.zmp if zmp_offset is None else ref.zmp + zmp_offset,
-            dcm_ref=ref.dcm,
-            com=com,
-            com_vel=com_vel,
-            contact_plan=ref.contact,
-            sole_centres=soles,
-            foot_yaws=ref.feet[:, 3],
-            foot_fz=contacts.fz,
-            foot_force=contacts.wrench_force,
-            foot_torque=contacts.wrench_torque,
-            zmp_measured=contacts.zmp,
-            pelvis_tilt=tilt,
-            pelvis_tilt_rate=tilt_rate,
-        )
-        self._tick += 1
-        if self._ik_cache is None or self._tick % self.config.ik_every == 0:
-            yaw_error = None
-            if self.config.stance_yaw_feedback > 0.0:
-                yaw_error = self._stance_yaw_error(data, ref, contacts)
-            ik, q_ik, qd, tau = self._whole_body(ref, stab, planner, yaw_error)
-            self._ik_cache = (ik, q_ik, qd, tau, t)
-        else:  # between IK solves: extrapolate the joint targets with the IK velocities
-            ik, q_ik, qd, tau, t_ik = self._ik_cache
-            q_ik = q_ik + qd * (t - t_ik)
-        q_des = q_ik.copy()
-        for i in (0, 1):
-            q_des[6 * i + 4] += stab.ankle_offsets[i, 0]
-            q_des[6 * i + 5] += stab.ankle_offsets[i, 1]
-            q_des[6 * i + 0] += stab.hip_offsets[i, 0]
-            q_des[6 * i + 1] += stab.hip_offsets[i, 1]
-        extra = self._kd * qd + self._ff_mask * tau
-        ctrl = self._ctrl
-        ctrl[self._leg_act] = q_des + extra / self._kp
+        self._alone()
+        offsets = None if zmp_offset is None else np.asarray(zmp_offset, dtype=float)[None]
+        out = self.batch.step([self.robot.model], [data], offsets)
+        stab = out.stab
+        ref = out.refs[0]
+        assert ref is not None
         return ControlOutput(
-            ctrl=ctrl.copy(),
-            q_des=q_des,
+            ctrl=out.ctrl[0],
+            q_des=out.q_des[0],
             ref=ref,
-            stab=stab,
-            ik=ik,
-            com=com,
-            com_vel=com_vel,
-            contacts=contacts,
-            tick_time=time.perf_counter() - tic,
+            stab=StabilizerOutput(
+                zmp_desired=stab.zmp_desired[0],
+                cop_desired=stab.cop_desired[0],
+                force_ratio=float(stab.force_ratio[0]),
+                com_offset=stab.com_offset[0],
+                foot_dz=stab.foot_dz[0],
+                ankle_offsets=stab.ankle_offsets[0],
+                hip_offsets=stab.hip_offsets[0],
+            ),
+            ik=IKResult.from_batch(out.ik, 0),
+            com=out.com[0].copy(),
+            com_vel=out.com_vel[0].copy(),
+            contacts=_single(out.contacts, self.contacts),
+            tick_time=out.tick_time,
         )
+
+
+def _single(batch: BatchContactMeasurement, out: ContactMeasurement) -> ContactMeasurement:
+    """Row 0 of a batch measurement copied into the single-robot ``out``."""
+    for name in ("force", "wrench_force", "fz", "cop", "loaded", "sole_centre", "wrench_torque"):
+        getattr(out, name)[...] = getattr(batch, name)[0]
+    out.total_force[...] = batch.total_force[0]
+    out.zmp[...] = batch.zmp[0]
+    out.n_foot_contacts[...] = batch.n_foot_contacts[0]
+    out.total_fz = float(batch.total_fz[0])
+    out.n_contacts = int(batch.n_contacts[0])
+    out.non_foot_contact = bool(batch.non_foot_contact[0])
+    return out

@@ -22,7 +22,94 @@ from numpy.typing import NDArray
 from lipgym.control.controller import pelvis_tilt
 from lipgym.envs.reward import reward_terms
 
-__all__ = ["WalkMeasurements"]
+__all__ = ["WalkMeasurements", "observe_batch"]
+
+_TAU = 2 * math.pi
+
+
+def observe_batch(envs, refs, contacts, com, vel, last_actions=None) -> NDArray[np.float32]:
+    """The observations (K, size) float32 of K envs of one config (``envs``, e.g. the robots of
+    a vector env), from their plan references ``refs``, contact measurements ``contacts`` (the
+    ``zmp`` of each is read), measured CoM ``com`` (K, 3) (m) and its velocity ``vel`` (K, 3)
+    (m/s), and the previous actions ``last_actions`` (K, A) (default each env's
+    ``_last_action``); each env's observation noise is drawn from its own stream. The layout is
+    :class:`~lipgym.envs.observation.ObservationLayout`; every row is what the env observes
+    alone, bit for bit."""
+    e0 = envs[0]
+    k, sl = len(envs), e0._slices
+    qa, da = e0._qadr, e0._dadr
+    qpos = np.array([e.data.qpos for e in envs])
+    qvel = np.array([e.data.qvel for e in envs])
+    obs = np.empty((k, e0.layout.size))
+    rot = np.empty((k, 9))
+    for i in range(k):
+        mujoco.mju_quat2Mat(rot[i], qpos[i, qa + 3 : qa + 7])
+    r = rot.reshape(k, 3, 3)
+    obs[:, sl["gravity"]] = -r[:, 2]  # Rᵀ (0, 0, −1)
+    obs[:, sl["base_ang_vel"]] = qvel[:, da + 3 : da + 6]
+    lin = obs[:, sl["base_lin_vel"]]
+    for i in range(k):
+        lin[i] = r[i].T @ qvel[i, da : da + 3]
+    obs[:, sl["joint_pos"]] = qpos[:, e0._leg_q] - e0._nominal_leg
+    obs[:, sl["joint_vel"]] = qvel[:, e0._leg_dof]
+    if last_actions is None:
+        last_actions = [e._last_action for e in envs]
+    obs[:, sl["last_action"]] = last_actions
+    # per env: the plan's phase, ZMP preview and next footsteps at its plan time
+    phase = np.empty(k)
+    preview = np.empty((k, 4))
+    pelvis = np.empty((k, 2))
+    pid = e0.robot.pelvis_id
+    for i, e in enumerate(envs):
+        ctl = e.controller
+        t = ctl.time(e.data)
+        plan = ctl.planner.plan
+        phase[i] = _TAU * plan.stride_phase(t)
+        zx, zy = plan.zmp
+        preview[i] = (zx(t + 0.2), zy(t + 0.2), zx(t + 0.4), zy(t + 0.4))
+        pelvis[i] = e.data.xpos[pid, :2]
+    yaw = np.array([ref.pelvis_yaw for ref in refs])
+    c, s = np.cos(yaw), np.sin(yaw)
+
+    def h(x: NDArray, y: NDArray) -> tuple[NDArray, NDArray]:  # world → heading frame
+        return c * x + s * y, -s * x + c * y
+
+    om = e0.controller.planner.config.omega
+    com_ref = np.array([ref.com_pos for ref in refs])
+    vel_ref = np.array([ref.com_vel for ref in refs])
+    dcm_ref = np.array([ref.dcm for ref in refs])
+    zmp_ref = np.array([ref.zmp for ref in refs])
+    nxt = np.array([ref.next_footsteps for ref in refs])
+    cx, cy, vx, vy = com[:, 0], com[:, 1], vel[:, 0], vel[:, 1]
+    zx, zy = zmp_ref[:, 0], zmp_ref[:, 1]
+    mzmp = np.array([contact.zmp for contact in contacts])
+    mx, my = mzmp[:, 0], mzmp[:, 1]
+    seen = np.isfinite(mx) & np.isfinite(my)
+    ex, ey = h(mx - zx, my - zy)
+    cmd = [(e.command.vx, e.command.vy, e.command.yaw_rate) for e in envs]
+    tail = [
+        np.sin(phase),
+        np.cos(phase),
+        *np.array([ref.contact for ref in refs], dtype=float).T,
+        *np.array(cmd).T,
+        *h(cx - com_ref[:, 0], cy - com_ref[:, 1]),
+        *h(vx - vel_ref[:, 0], vy - vel_ref[:, 1]),
+        *h(cx + vx / om - dcm_ref[:, 0], cy + vy / om - dcm_ref[:, 1]),
+        *h(zx - cx, zy - cy),
+        *h(preview[:, 0] - cx, preview[:, 1] - cy),
+        *h(preview[:, 2] - cx, preview[:, 3] - cy),
+    ]
+    for j in (0, 1):
+        fx, fy, fyaw = nxt[:, j, 0], nxt[:, j, 1], nxt[:, j, 2]
+        tail += h(fx - pelvis[:, 0], fy - pelvis[:, 1])
+        tail.append((fyaw - yaw + math.pi) % _TAU - math.pi)
+    tail += [np.where(seen, ex, 0.0), np.where(seen, ey, 0.0)]
+    obs[:, sl["phase"].start :] = np.stack(tail, axis=1)
+    if e0.config.obs_noise > 0:
+        for i, e in enumerate(envs):
+            obs[i] += e._noise_std * e._noise_rng.standard_normal(obs.shape[1])
+    np.clip(obs, -e0._obs_bound, e0._obs_bound, out=obs)
+    return obs.astype(np.float32)
 
 
 def _rot2(yaw: float, x: float, y: float) -> NDArray[np.float64]:
@@ -37,60 +124,10 @@ class WalkMeasurements:
 
     # ------------------------------------------------------------------ observation
     def _observe(self, ref, contacts, com3, vel3) -> NDArray[np.float32]:
-        d, sl = self.data, self._slices
-        obs = self._obs_buf
-        q = d.qpos[self._qadr + 3 : self._qadr + 7]
-        rot = self._rot_buf
-        mujoco.mju_quat2Mat(rot, q)
-        r = rot.reshape(3, 3)
-        obs[sl["gravity"]] = -r[2]  # Rᵀ (0, 0, −1)
-        obs[sl["base_ang_vel"]] = d.qvel[self._dadr + 3 : self._dadr + 6]
-        obs[sl["base_lin_vel"]] = r.T @ d.qvel[self._dadr : self._dadr + 3]
-        obs[sl["joint_pos"]] = d.qpos[self._leg_q] - self._nominal_leg
-        obs[sl["joint_vel"]] = d.qvel[self._leg_dof]
-        obs[sl["last_action"]] = self._last_action
-        t = self.controller.time(d)
-        plan = self.controller.planner.plan
-        phase = 2 * math.pi * plan.stride_phase(t)
-        yaw = ref.pelvis_yaw
-        c, s = math.cos(yaw), math.sin(yaw)
-        om = self.controller.planner.config.omega
-        cx, cy, vx, vy = float(com3[0]), float(com3[1]), float(vel3[0]), float(vel3[1])
-        rx, ry = ref.com_pos.tolist()
-        rvx, rvy = ref.com_vel.tolist()
-        dx, dy = ref.dcm.tolist()
-
-        def h(x: float, y: float) -> tuple[float, float]:  # world → heading frame
-            return c * x + s * y, -s * x + c * y
-
-        tail = [
-            math.sin(phase),
-            math.cos(phase),
-            float(ref.contact[0]),
-            float(ref.contact[1]),
-            self.command.vx,
-            self.command.vy,
-            self.command.yaw_rate,
-            *h(cx - rx, cy - ry),
-            *h(vx - rvx, vy - rvy),
-            *h(cx + vx / om - dx, cy + vy / om - dy),
-        ]
-        zx, zy = ref.zmp.tolist()
-        tail += h(zx - cx, zy - cy)
-        for dt in (0.2, 0.4):
-            tail += h(plan.zmp[0](t + dt) - cx, plan.zmp[1](t + dt) - cy)
-        px, py = float(d.xpos[self.robot.pelvis_id][0]), float(d.xpos[self.robot.pelvis_id][1])
-        for fx, fy, fyaw in ref.next_footsteps.tolist():
-            tail += h(fx - px, fy - py)
-            tail.append((fyaw - yaw + math.pi) % (2 * math.pi) - math.pi)
-        mx, my = float(contacts.zmp[0]), float(contacts.zmp[1])
-        tail += h(mx - zx, my - zy) if math.isfinite(mx) and math.isfinite(my) else (0.0, 0.0)
-        obs[sl["phase"].start :] = tail
-        out = obs.copy()
-        if self.config.obs_noise > 0:
-            out += self._noise_std * self._noise_rng.standard_normal(out.size)
-        np.clip(out, -self._obs_bound, self._obs_bound, out=out)
-        return out.astype(np.float32)
+        """The observation (float32) of this env's current state: :func:`observe_batch` of
+        one."""
+        com, vel = np.asarray(com3)[None], np.asarray(vel3)[None]
+        return observe_batch([self], [ref], [contacts], com, vel)[0]
 
     # ------------------------------------------------------------------ reward
     def _reward_and_termination(self, ref, contacts, com3, vel3, a, prev_a):

@@ -31,11 +31,27 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from lipgym.control import AnalyticalController
+from lipgym.control.batch_controller import BatchAnalyticalController
 from lipgym.envs.config import WalkEnvConfig, make_config
+from lipgym.envs.measure import observe_batch
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.robots import G1, LoadedRobot, load_model
 
-__all__ = ["G1WalkVectorEnv"]
+__all__ = ["ContactRow", "G1WalkVectorEnv"]
+
+
+class ContactRow:
+    """One robot's row of a :class:`~lipgym.control.sensors.BatchContactMeasurement`: the
+    fields the env's observation and reward read (views)."""
+
+    __slots__ = ("fz", "non_foot_contact", "sole_centre", "zmp")
+
+    def __init__(self, batch, row: int) -> None:
+        self.zmp = batch.zmp[row]
+        self.fz = batch.fz[row]
+        self.sole_centre = batch.sole_centre[row]
+        self.non_foot_contact = bool(batch.non_foot_contact[row])
 
 
 def _threads(num_threads: int | None, num_envs: int) -> int:
@@ -97,12 +113,30 @@ class G1WalkVectorEnv(VectorEnv):
         shared = None
         if not pert.randomize and pert.terrain == "flat":
             shared = copy.deepcopy(self.robot.model)
+        n = self.num_envs
+        self.num_threads = _threads(num_threads, n)
+        # one batched controller per group of robots (one group per physics thread)
+        chunks = [c.tolist() for c in np.array_split(np.arange(n), self.num_threads) if len(c)]
+        self._chunks = chunks
+        self._batches = [
+            BatchAnalyticalController(self.robot, self.config.controller, len(c)) for c in chunks
+        ]
+        where = {i: (g, j) for g, c in enumerate(chunks) for j, i in enumerate(c)}
         self.envs = [
             G1WalkEnv(
-                render_mode=render_mode, config=self.config, robot=self.robot, sim_model=shared
+                render_mode=render_mode,
+                config=self.config,
+                robot=self.robot,
+                sim_model=shared,
+                shared_controller=AnalyticalController(
+                    self.robot, batch=self._batches[where[i][0]], index=where[i][1]
+                ),
             )
-            for _ in range(self.num_envs)
+            for i in range(n)
         ]
+        nominal = self.robot.model  # what the controller measures with, as the single env's
+        self._models = [[nominal] * len(c) for c in chunks]
+        self._datas = [[self.envs[i].data for i in c] for c in chunks]
         first = self.envs[0]
         self.single_observation_space = first.observation_space
         self.single_action_space = first.action_space
@@ -113,10 +147,6 @@ class G1WalkVectorEnv(VectorEnv):
         self.autoreset_mode = mode
         self.n_ticks = first.n_ticks
         self.action_size = first.action_size
-        self.num_threads = _threads(num_threads, self.num_envs)
-        n = self.num_envs
-        chunks = np.array_split(np.arange(n), self.num_threads)
-        self._chunks = [c.tolist() for c in chunks if len(c)]
         self._pool = (
             ThreadPoolExecutor(self.num_threads, thread_name_prefix="lipgym-physics")
             if self.num_threads > 1
@@ -203,12 +233,44 @@ class G1WalkVectorEnv(VectorEnv):
             )
         return a
 
-    def _control(self, index: list[int], active: NDArray[np.bool_]) -> None:
-        """A controller tick of the robots ``index`` that are stepping and still stable."""
-        envs = self.envs
-        for i in index:
-            if active[i] and not envs[i]._unstable:
-                envs[i]._control_tick()
+    def _control(self, g: int, active: NDArray[np.bool_]) -> None:
+        """A controller tick of group ``g``'s robots that are stepping and still stable."""
+        envs, chunk = self.envs, self._chunks[g]
+        act = [bool(active[i]) and not envs[i]._unstable for i in chunk]
+        if not any(act):
+            return
+        offsets = [envs[i]._zmp_offset for i in chunk]
+        zmp = None
+        if any(o is not None for o in offsets):
+            zmp = np.array([np.zeros(2) if o is None else o for o in offsets])
+        out = self._batches[g].step(
+            self._models[g], self._datas[g], zmp, None if all(act) else np.array(act)
+        )
+        yaw = out.ref["pelvis_yaw"].tolist()
+        for j, i in enumerate(chunk):
+            if act[j]:
+                envs[i]._apply_control(out.ctrl[j], yaw[j])
+
+    def _finish(self, g: int, active: NDArray[np.bool_]) -> list[tuple]:
+        """``_finish_step`` of group ``g``'s stepping robots, measured in one batch; a list of
+        (robot, its step's result)."""
+        envs, chunk = self.envs, self._chunks[g]
+        stepping = [(j, i) for j, i in enumerate(chunk) if active[i]]
+        stable = [(j, i) for j, i in stepping if not envs[i]._is_unstable()]
+        results = {}
+        if stable:
+            refs, contacts, com, com_vel = self._batches[g].observe(
+                [j for j, _ in stable],
+                [self._models[g][j] for j, _ in stable],
+                [self._datas[g][j] for j, _ in stable],
+            )
+            rows = [ContactRow(contacts, row) for row in range(len(stable))]
+            sub = [envs[i] for _, i in stable]  # their step's action is the last one now
+            obs = observe_batch(sub, refs, rows, com, com_vel, [e._action for e in sub])
+            for row, (_, i) in enumerate(stable):
+                seen = (refs[row], rows[row], com[row], com_vel[row])
+                results[i] = envs[i]._finish_step(seen, obs[row])
+        return [(i, results[i] if i in results else envs[i]._finish_step()) for _, i in stepping]
 
     def _physics(self, index: list[int], active: NDArray[np.bool_]) -> None:
         """The physics substeps of the robots ``index`` that are stepping and still stable."""
@@ -237,22 +299,22 @@ class G1WalkVectorEnv(VectorEnv):
             envs[i]._start_step(a[i])
         if self._pool is None:
             for _ in range(self.n_ticks):
-                self._control(stepping, active)
-                self._physics(stepping, active)
+                self._control(0, active)
+                self._physics(self._chunks[0], active)
         else:  # pipelined: a group's controllers run while the other groups' physics does
             jobs: list = [None] * len(self._chunks)
             for _ in range(self.n_ticks):
                 for g, chunk in enumerate(self._chunks):
                     if jobs[g] is not None:
                         jobs[g].result()
-                    self._control(chunk, active)
+                    self._control(g, active)
                     jobs[g] = self._pool.submit(self._physics, chunk, active)
             for job in jobs:
                 job.result()
         infos: dict[str, Any] = {}
         rewards, terminated, truncated = self._rewards, self._terminated, self._truncated
-        for i in stepping:
-            obs, r, term, trunc, info = envs[i]._finish_step()
+        done = [r for g in range(len(self._chunks)) for r in self._finish(g, active)]
+        for i, (obs, r, term, trunc, info) in sorted(done, key=lambda x: x[0]):
             if self.max_episode_steps is not None and envs[i]._steps >= self.max_episode_steps:
                 trunc = True  # as gym.make's TimeLimit wrapper
             if self.autoreset_mode == AutoresetMode.SAME_STEP and (term or trunc):

@@ -66,6 +66,8 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
             randomization only: envs that change nothing in their model may share one, as the
             robots of :class:`~lipgym.envs.vector_env.G1WalkVectorEnv` do); default a copy of
             the robot's.
+        shared_controller: the analytical controller to use (default a new one of the
+            config's): the vector env gives each of its envs its robot of a batched controller.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
@@ -76,6 +78,7 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         config: WalkEnvConfig | None = None,
         robot: LoadedRobot | None = None,
         sim_model: mujoco.MjModel | None = None,
+        shared_controller: AnalyticalController | None = None,
         **overrides: Any,
     ) -> None:
         super().__init__()
@@ -99,7 +102,12 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         else:
             self.model = copy.deepcopy(self.robot.model)  # the simulation's (randomized) copy
         self.data = mujoco.MjData(self.model)
-        self.controller = AnalyticalController(self.robot, cfg.controller)
+        controller = shared_controller
+        if controller is None:
+            controller = AnalyticalController(self.robot, cfg.controller)
+        elif controller.config != cfg.controller:
+            raise ValueError("shared_controller must have the config's controller settings")
+        self.controller = controller
         self.n_ticks = round(cfg.control_dt / cfg.controller.control_dt)
         self.randomizer = DomainRandomizer(self.model, self.robot, cfg.perturbation)
         self.pushes = PushSchedule(cfg.perturbation)
@@ -252,9 +260,15 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
     def _control_tick(self) -> None:
         """One controller tick: the actuator controls into ``data.ctrl`` and the pelvis push
         force of each of the tick's physics substeps into ``self._forces``."""
+        out = self.controller.step(self.data, zmp_offset=self._zmp_offset)
+        self._apply_control(out.ctrl, out.ref.pelvis_yaw)
+
+    def _apply_control(self, ctrl_plan: NDArray[np.float64], heading: float) -> None:
+        """The controller's tick output ``ctrl_plan`` (nu,) with the residual (and latency)
+        into ``data.ctrl``; the push force of each substep of the tick (``heading``: the plan's
+        pelvis yaw, rad) into ``self._forces``."""
         cfg, data, ctl = self.config, self.data, self.controller
-        out = ctl.step(data, zmp_offset=self._zmp_offset)
-        ctrl = out.ctrl.copy()
+        ctrl = ctrl_plan.copy()
         if cfg.prior == "none":
             ctrl[self._leg_act] = self._nominal_leg + cfg.none_action_scale * self._action
         elif cfg.action != "plan":
@@ -266,7 +280,6 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         data.ctrl[:] = applied
         # the push schedule sees each substep's start time as the simulation will have it
         # (MuJoCo advances data.time by one timestep per mj_step)
-        heading = out.ref.pelvis_yaw
         dt, t0, t = self.model.opt.timestep, ctl.t0, float(data.time)
         forces = []
         for _ in range(ctl.substeps):
@@ -290,11 +303,20 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         if not math.isfinite(float(data.qpos.sum())):
             self._unstable = True
 
-    def _finish_step(self) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        """Observation, reward, termination and info of the step just simulated."""
+    def _is_unstable(self) -> bool:
+        """Whether the step just simulated went unstable (a non-finite state, or MuJoCo's
+        bad-acceleration/position/velocity warnings)."""
+        return self._unstable or bool(self.data.warning.number[_UNSTABLE].any())
+
+    def _finish_step(
+        self, observed: tuple | None = None, obs: NDArray[np.float32] | None = None
+    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Observation, reward, termination and info of the step just simulated (``observed``:
+        the controller's ``observe()`` of it, and ``obs`` the observation, when the caller
+        computed them already)."""
         cfg, data, ctl = self.config, self.data, self.controller
         a = self._action
-        unstable = self._unstable or bool(data.warning.number[_UNSTABLE].any())
+        unstable = self._is_unstable()
         self._steps += 1
         prev_action = self._last_action
         self._last_action = a
@@ -302,8 +324,10 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
             obs = np.zeros(self.layout.size, dtype=np.float32)
             info = {"termination": "unstable", "reward_terms": {}}
             return obs, 0.0, True, False, info
-        observed = ctl.observe(data)
-        obs = self._observe(*observed)
+        if observed is None:
+            observed = ctl.observe(data)
+        if obs is None:
+            obs = self._observe(*observed)
         terms, termination, extra = self._reward_and_termination(*observed, a, prev_action)
         reward = float(sum(terms.values()))
         terminated = termination is not None
