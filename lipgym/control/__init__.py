@@ -12,7 +12,13 @@ from lipgym.control.presets import (
 )
 from lipgym.control.recovery import RecoveryConfig, RecoveryStepper
 from lipgym.control.sensors import UNLOADED_FZ, ContactMeasurement, com_state, measure_contacts
-from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
+from lipgym.control.stabilizer import (
+    BatchStabilizer,
+    BatchStabilizerOutput,
+    Stabilizer,
+    StabilizerConfig,
+    StabilizerOutput,
+)
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
 
 __all__ = [
@@ -21,6 +27,8 @@ __all__ = [
     "DEFAULT_PRESET",
     "UNLOADED_FZ",
     "AnalyticalController",
+    "BatchStabilizer",
+    "BatchStabilizerOutput",
     "ContactMeasurement",
     "ControlOutput",
     "ControllerConfig",
