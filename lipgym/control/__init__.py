@@ -21,7 +21,13 @@ from lipgym.control.sensors import (
     measure_contacts,
     measure_contacts_batch,
 )
-from lipgym.control.stabilizer import Stabilizer, StabilizerConfig, StabilizerOutput
+from lipgym.control.stabilizer import (
+    BatchStabilizer,
+    BatchStabilizerOutput,
+    Stabilizer,
+    StabilizerConfig,
+    StabilizerOutput,
+)
 from lipgym.control.step_adjust import StepAdjustConfig, StepAdjuster
 
 __all__ = [
@@ -32,6 +38,8 @@ __all__ = [
     "AnalyticalController",
     "BatchContactMeasurement",
     "BatchIKResult",
+    "BatchStabilizer",
+    "BatchStabilizerOutput",
     "BatchStaticFeedforward",
     "BatchWholeBodyIK",
     "ContactMeasurement",

@@ -23,7 +23,7 @@ if TYPE_CHECKING:
 __all__ = ["BatchStabilizer", "BatchStabilizerOutput", "BatchStabilizerState"]
 
 _FLIP = np.array([-1.0, 1.0])  # (ry, rx) → (−ry, rx): the x and y of r × f_z
-_LEFT = np.array([True, False])
+_LEFT = np.array([True, False])  # == the left contact: which foot takes zmp_d off double support
 _HALVES = np.array([0.5, -0.5])  # the left and right foot's share of Δz
 
 
@@ -148,6 +148,7 @@ class BatchStabilizer:
         self._limit = np.array(
             [c.foot_damping_limit] * 4 + [c.force_diff_limit] + [c.com_admittance_limit] * 2
         )
+        self._low = -self._limit
         self.state = BatchStabilizerState.zero(self.n)
 
     def reset(self, mask: NDArray[np.bool_] | None = None) -> None:
@@ -248,27 +249,25 @@ class BatchStabilizer:
         # each foot's CoP its centre plus the residual, clipped to its sole; else the stance
         # foot's (the right's without contact) CoP is zmp_d and the other's its centre
         both = contact[:, 0] & contact[:, 1]
-        dc = cen[:, 0] - cen[:, 1]
-        den = (dc * dc).sum(1)
-        far = den > 1e-12
-        alpha = ((zmp_d - cen[:, 1]) * dc).sum(1) / np.where(far, den, 1.0)
-        alpha = np.where(far, np.minimum(np.maximum(alpha, 0.0), 1.0), 0.5)
-        alpha = np.where(both, alpha, contact[:, 0].astype(float))
-        a2 = alpha[:, None]
-        pts = cen + (zmp_d - (a2 * cen[:, 0] + (1 - a2) * cen[:, 1]))[:, None]
-        inside, clamped = sole_clip(pts, cen, cs, nc, self._half)
-        cop = np.where(
-            both[:, None, None],
-            np.where(inside[..., None], pts, clamped),
-            np.where((contact[:, :1] == _LEFT)[..., None], zmp_d[:, None], cen),
-        )
+        alpha = contact[:, 0].astype(float)
+        cop = np.where((contact[:, :1] == _LEFT)[..., None], zmp_d[:, None], cen)
+        if both.any():
+            dc = cen[:, 0] - cen[:, 1]
+            den = (dc * dc).sum(1)
+            far = den > 1e-12
+            ds = ((zmp_d - cen[:, 1]) * dc).sum(1) / np.where(far, den, 1.0)
+            alpha = np.where(both, np.where(far, np.minimum(np.maximum(ds, 0.0), 1.0), 0.5), alpha)
+            a2 = alpha[:, None]
+            pts = cen + (zmp_d - (a2 * cen[:, 0] + (1 - a2) * cen[:, 1]))[:, None]
+            inside, clamped = sole_clip(pts, cen, cs, nc, self._half)
+            cop = np.where(both[:, None, None], np.where(inside[..., None], pts, clamped), cop)
         # the integrators x (N, 7) (ankle angles, Δz, CoM offset): ẋ = drive − x / leak
         # 3. foot damping on ankle (pitch, roll), torques about the sole centre: the error of
         # the measured torque against τ_des = r × f, r = (rx, ry, 0), about the sole's y and x;
         # an unloaded foot's angles only leak
         err = torque[:, :, :2] + (cop - cen)[..., ::-1] * _FLIP * force[:, :, 2:]
         loaded = (fz >= cfg.foot_damping_min_load)[..., None]
-        ankle = np.where(loaded, (err[..., :1] * nc + err[..., 1:] * cs) / cfg.foot_damping, 0.0)
+        damp = np.where(loaded, (err[..., :1] * nc + err[..., 1:] * cs) / cfg.foot_damping, 0.0)
         self._ankle_leak[...] = np.where(loaded, cfg.foot_damping_leak, self._unloaded_leak)
         # 4. foot force difference (double support only)
         total = fz[:, 0] + fz[:, 1]
@@ -277,14 +276,14 @@ class BatchStabilizer:
         ok = np.isfinite(zmp_meas).all(1)[:, None]
         drive = np.concatenate(
             [
-                ankle.reshape(n, 4),
+                damp.reshape(n, 4),
                 np.where(both, df, 0.0)[:, None],
                 np.where(ok, cfg.com_admittance * (zmp_meas - zmp_d), 0.0),
             ],
             1,
         )
         x = st.values
-        x = np.minimum(np.maximum(x + dt * (drive - x / self._leak), -self._limit), self._limit)
+        x = np.minimum(np.maximum(x + dt * (drive - x / self._leak), self._low), self._limit)
         st.values[...] = x
         # 6. pelvis attitude feedback at the stance hip(s), by measured load share
         heavy = (total > 1.0)[:, None]

@@ -8,11 +8,16 @@ math (one robot's support phase never branches the Python code):
 * a point inside a sole in contact, or with no sole in contact, is returned unchanged;
 * with one sole in contact it is clamped to that sole in the sole's frame;
 * with two, a point inside the hull is returned unchanged, any other goes to the closest point on
-  the hull's boundary. The hull's edges are the directed corner pairs ``i → j`` with every other
-  corner to their left (or on the segment ``[i, j]``); the closest point is the nearest over these
-  edges, a tie going to the first edge counter-clockwise from the lexicographically smallest
-  corner (the order of a monotone-chain hull). Corners within 1e-11 m of a hull edge's line count
-  as on it, so a nearly straight run of corners is one edge.
+  the hull's boundary. A point that sees the 8 corners all round (no angular gap near π) is
+  inside; for the others the hull's edges decide: the directed corner pairs ``i → j`` (a sole's
+  own edges and the 32 bridges between the soles) with every corner left of them or on the
+  segment ``[i, j]``, tested on the corners that matter (the other sole's, or the neighbours of
+  a bridge's ends). The point is outside when it is right of an edge, and then goes to the
+  nearest point over the edges, a tie going to the first edge counter-clockwise from the
+  lexicographically smallest corner: the arithmetic and the order of a closest-edge search over
+  a monotone-chain hull, so both give the same point to the bit. Corners within 1e-11 m of an
+  edge's line count as on it, so a nearly straight run of corners is one edge (where the chain's
+  choice depends on rounding, the two points differ by rounding).
 
 Positions are world-frame x, y (m), yaws in rad.
 """
@@ -100,56 +105,6 @@ def sole_clip(
     return inside, centres + local[..., :1] * cs + local[..., 1:] * nc
 
 
-def _hull_closest(
-    p: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]
-) -> NDArray[np.float64]:
-    """(M, 2) closest points to ``p`` (M, 2) in the convex hulls of two soles' corners with
-    coordinates ``x``, ``y`` (M, 8) (corners 0–3 and 4–7 each counter-clockwise)."""
-    m = len(p)
-    dx = (x[:, None, :] - x[:, :, None]).reshape(m, 64)  # [i * 8 + j] = P_j − P_i
-    dy = (y[:, None, :] - y[:, :, None]).reshape(m, 64)
-    ex, ey = np.take(dx, _EDGES4, 1), np.take(dy, _EDGES4, 1)  # (M, 160)
-    wx, wy = np.take(dx, _TESTS, 1), np.take(dy, _TESTS, 1)
-    cross = ex * wy - ey * wx
-    den = ex * ex + ey * ey
-    on = cross > _COLLINEAR
-    near = np.abs(cross) <= _COLLINEAR
-    if near.any():  # nearly collinear corners count when on the segment
-        on |= near & (ex * wx + ey * wy >= 0) & (ex * wx + ey * wy <= den)
-    edge = on.reshape(m, 40, 4).all(-1) & (den[:, ::4] > 0)  # (M, 40)
-    ex, ey, den = ex[:, ::4], ey[:, ::4], den[:, ::4]
-    ax, ay = np.take(x, _STARTS, 1), np.take(y, _STARTS, 1)  # (M, 40) start corners
-    rx, ry = p[:, :1] - ax, p[:, 1:] - ay
-    outside = (edge & (ex * ry - ey * rx < 0)).any(1)
-    if not outside.any():
-        return p
-    # the closest point over the hull edges (kept for the robots outside their hull)
-    u = (rx * ex + ry * ey) / np.where(den == 0, 1.0, den)
-    u = np.minimum(np.maximum(u, 0.0), 1.0)
-    qx, qy = ax + u * ex, ay + u * ey
-    px, py = p[:, :1], p[:, 1:]
-    d = np.where(edge, (px - qx) * (px - qx) + (py - qy) * (py - qy), np.inf)
-    # a tie goes to the first edge counter-clockwise from the lexicographically smallest corner:
-    # the edges' directions increase from there through (−π/2, 3π/2]
-    ang = np.arctan2(ey, ex)
-    ang = np.where(ang <= -0.5 * np.pi, ang + 2 * np.pi, ang)
-    best = np.where(d == d.min(1, keepdims=True), ang, np.inf).argmin(1)[:, None]
-    q = np.concatenate([np.take_along_axis(qx, best, 1), np.take_along_axis(qy, best, 1)], 1)
-    return np.where(outside[:, None], q, p)
-
-
-def _surely_inside(
-    p: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]
-) -> NDArray[np.bool_]:
-    """(M,) whether ``p`` (M, 2) lies inside the hull of the corners ``x``, ``y`` (M, 8) by more
-    than rounding: the directions from ``p`` to the corners leave no angular gap near π or above
-    (a point outside, or on the boundary, sees them all within a half-plane)."""
-    ang = np.arctan2(y - p[:, 1:], x - p[:, :1])
-    ang.sort(1)
-    gap = np.concatenate([ang[:, 1:] - ang[:, :-1], ang[:, :1] + 2 * np.pi - ang[:, -1:]], 1)
-    return gap.max(1) < np.pi - 1e-9
-
-
 def support_clip(
     point: NDArray[np.float64],
     centres: NDArray[np.float64],
@@ -180,18 +135,63 @@ def _hull_clip(
     nc: NDArray[np.float64],
     half: NDArray[np.float64],
 ) -> NDArray[np.float64]:
-    """(M, 2) closest points to ``p`` (M, 2) in the hulls of both (shrunk) soles: a cheap test
-    first, the hull's edges for the points it does not place inside."""
-    sx, sy = _SX * half[0], _SY * half[1]  # (4,) corner offsets in the sole frame
-    cen, cs, nc = centres[:, :, None], cs[:, :, None], nc[:, :, None]
-    x = (cen[..., 0] + sx * cs[..., 0] + sy * nc[..., 0]).reshape(-1, 8)  # (M, 8)
-    y = (cen[..., 1] + sx * cs[..., 1] + sy * nc[..., 1]).reshape(-1, 8)
-    far = np.flatnonzero(~_surely_inside(p, x, y))
+    """(M, 2) closest points to ``p`` (M, 2) in the hulls of both (shrunk) soles.
+
+    A point surely inside (the directions from it to the corners leave no angular gap near π
+    or above, as they would from outside or on the boundary) stays; the hull's edges decide for
+    the others."""
+    corners = centres[:, :, None] + _SX[:, None] * half[0] * cs[:, :, None]
+    corners = corners + _SY[:, None] * half[1] * nc[:, :, None]  # (M, 2, 4, 2)
+    v = corners - p[:, None, None]
+    ang = np.arctan2(v[..., 1], v[..., 0]).reshape(-1, 8)
+    ang.sort(1)
+    gap = np.maximum((ang[:, 1:] - ang[:, :-1]).max(1), ang[:, 0] + 2 * np.pi - ang[:, -1])
+    far = np.flatnonzero(gap >= np.pi - 1e-9)
     if not far.size:
         return p
-    p = p.copy()  # outside, or near the boundary: the hull's edges decide
-    p[far] = _hull_closest(p[far], x[far], y[far])
+    p = p.copy()
+    corners = corners[far].reshape(-1, 8, 2)
+    p[far] = _hull_closest(p[far], corners[..., 0], corners[..., 1])
     return p
+
+
+def _hull_closest(
+    p: NDArray[np.float64], x: NDArray[np.float64], y: NDArray[np.float64]
+) -> NDArray[np.float64]:
+    """(M, 2) closest points to ``p`` (M, 2) in the convex hulls of two soles' corners with
+    coordinates ``x``, ``y`` (M, 8) (corners 0–3 and 4–7 each counter-clockwise)."""
+    m = len(p)
+    dx = (x[:, None, :] - x[:, :, None]).reshape(m, 64)  # [i * 8 + j] = P_j − P_i
+    dy = (y[:, None, :] - y[:, :, None]).reshape(m, 64)
+    ex, ey = np.take(dx, _EDGES4, 1), np.take(dy, _EDGES4, 1)  # (M, 160)
+    wx, wy = np.take(dx, _TESTS, 1), np.take(dy, _TESTS, 1)
+    cross = ex * wy - ey * wx
+    den = ex * ex + ey * ey
+    on = cross > _COLLINEAR
+    near = np.abs(cross) <= _COLLINEAR
+    if near.any():  # nearly collinear corners count when on the segment
+        dot = ex * wx + ey * wy
+        on |= near & (dot >= 0) & (dot <= den)
+    edge = on.reshape(m, 40, 4).all(-1) & (den[:, ::4] > 0)  # (M, 40)
+    ex, ey, den = ex[:, ::4], ey[:, ::4], den[:, ::4]
+    ax, ay = np.take(x, _STARTS, 1), np.take(y, _STARTS, 1)  # (M, 40) start corners
+    rx, ry = p[:, :1] - ax, p[:, 1:] - ay
+    outside = (edge & (ex * ry - ey * rx < 0)).any(1)
+    if not outside.any():
+        return p
+    # the closest point over the hull edges (kept for the robots outside their hull)
+    u = (rx * ex + ry * ey) / np.where(den == 0, 1.0, den)
+    u = np.minimum(np.maximum(u, 0.0), 1.0)
+    qx, qy = ax + u * ex, ay + u * ey
+    px, py = p[:, :1], p[:, 1:]
+    d = np.where(edge, (px - qx) * (px - qx) + (py - qy) * (py - qy), np.inf)
+    # a tie goes to the first edge counter-clockwise from the lexicographically smallest corner:
+    # the edges' directions increase from there through (−π/2, 3π/2]
+    ang = np.arctan2(ey, ex)
+    ang = np.where(ang <= -0.5 * np.pi, ang + 2 * np.pi, ang)
+    best = np.where(d == d.min(1, keepdims=True), ang, np.inf).argmin(1)[:, None]
+    q = np.concatenate([np.take_along_axis(qx, best, 1), np.take_along_axis(qy, best, 1)], 1)
+    return np.where(outside[:, None], q, p)
 
 
 def clip_to_support_batch(
