@@ -19,10 +19,9 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.control.controller import pelvis_tilt
-from lipgym.envs.reward import reward_terms
+from lipgym.envs.reward import TERMS, reward_terms
 
-__all__ = ["WalkMeasurements", "observe_batch"]
+__all__ = ["WalkMeasurements", "observe_batch", "reward_batch"]
 
 _TAU = 2 * math.pi
 
@@ -131,67 +130,122 @@ class WalkMeasurements:
 
     # ------------------------------------------------------------------ reward
     def _reward_and_termination(self, ref, contacts, com3, vel3, a, prev_a):
-        cfg, d = self.config, self.data
-        om = self.controller.planner.config.omega
-        com, vel = com3[:2], vel3[:2]
-        t = self.controller.time(d)
-        self._com_hist.append((t, com.copy(), ref.pelvis_yaw))
-        stride = 2 * self.controller.planner.config.step_duration
-        while self._com_hist and t - self._com_hist[0][0] > stride:
-            self._com_hist.popleft()
-        t0, c0, yaw0 = self._com_hist[0]
+        """The weighted reward terms (floats), the termination (or None) and the step's info
+        entries of this env: :func:`reward_batch` of one."""
+        com, vel = np.asarray(com3)[None], np.asarray(vel3)[None]
+        terms, _, (termination,), extra = reward_batch(
+            [self], [ref], [contacts], com, vel, [a], [prev_a]
+        )
+        return (
+            {k: float(v[0]) for k, v in terms.items()},
+            termination,
+            {k: _row(v) for k, v in extra.items()},
+        )
+
+
+def _row(v):
+    """Row 0 of a batched info entry, as the single env reports it."""
+    x = v[0]
+    return x.item() if isinstance(x, np.generic) else x
+
+
+def reward_batch(envs, refs, contacts, com3, vel3, actions, prev_actions):
+    """Reward terms, reward, terminations and info entries of K envs of one config after their
+    step (arguments as :func:`observe_batch`, and each env's action and previous action
+    (A,)); updates each env's CoM history.
+
+    Returns ``(terms, reward, terminations, extra)``: the weighted terms (a dict of (K,)
+    arrays, :data:`~lipgym.envs.reward.TERMS` order), their sum (K,), a list of K
+    terminations (``None``, ``"pelvis_height"``, ``"tilt"``, ``"non_foot_contact"``) and the info
+    entries (a dict of (K, ...) arrays, or lists). Every row is the env's alone, bit for bit.
+    """
+    e0 = envs[0]
+    k, cfg = len(envs), e0.config
+    om = e0.controller.planner.config.omega
+    stride = 2 * e0.controller.planner.config.step_duration
+    com, vel = com3[:, :2], vel3[:, :2]
+    v_avg = np.empty((k, 2))
+    vel_err = np.empty(k)
+    times = np.empty(k)
+    cmd = np.empty((k, 3))
+    for i, (e, ref) in enumerate(zip(envs, refs, strict=True)):
+        t = times[i] = e.controller.time(e.data)
+        hist = e._com_hist
+        hist.append((t, com[i].copy(), ref.pelvis_yaw))
+        while hist and t - hist[0][0] > stride:
+            hist.popleft()
+        t0, c0, yaw0 = hist[0]
         yaw = ref.pelvis_yaw
         if t - t0 > 0.5 * stride:
             span = t - t0
-            v_avg = _rot2(yaw, (com[0] - c0[0]) / span, (com[1] - c0[1]) / span)
+            v = v_avg[i] = _rot2(yaw, (com[i, 0] - c0[0]) / span, (com[i, 1] - c0[1]) / span)
             yaw_rate = ((yaw - yaw0 + math.pi) % (2 * math.pi) - math.pi) / (t - t0)
         else:  # not enough history yet: the plan's own velocity is the reference
-            v_avg = _rot2(yaw, *ref.com_vel.tolist())
+            v = v_avg[i] = _rot2(yaw, *ref.com_vel.tolist())
             yaw_rate = ref.pelvis_yaw_rate
-        v_cmd = np.array([self.command.vx, self.command.vy])
-        vel_err = math.hypot(*(v_avg - v_cmd), yaw_rate - self.command.yaw_rate)
-        tilt, _ = pelvis_tilt(d, self._qadr, self._dadr)
-        zm = contacts.zmp
-        zmp_err = float(np.hypot(*(zm - ref.zmp))) if np.all(np.isfinite(zm)) else None
-        soles = contacts.sole_centre
-        foot_errs = [
-            float(np.hypot(*(soles[i, :2] - ref.feet[i, :2]))) for i in (0, 1) if ref.contact[i]
-        ]
-        torque_ratio = np.abs(d.qfrc_actuator[self._leg_dof]) / self._limits
-        terms = reward_terms(
-            cfg.reward,
-            com_err=float(np.hypot(*(com - ref.com_pos))),
-            dcm_err=float(np.hypot(*(com + vel / om - ref.dcm))),
-            zmp_err=zmp_err,
-            foot_errs=foot_errs,
-            vel_err=vel_err,
-            tilt=float(np.hypot(*tilt)),
-            action=a,
-            prev_action=prev_a,
-            torque_ratio=torque_ratio,
-        )
-        termination = None
-        if d.xpos[self.robot.pelvis_id][2] < cfg.min_pelvis_height:
-            termination = "pelvis_height"
-        elif float(np.max(np.abs(tilt))) > cfg.max_tilt:
-            termination = "tilt"
-        elif contacts.non_foot_contact:
-            termination = "non_foot_contact"
-        push = self.pushes.history[-1] if self.pushes.history else None
-        extra = {
-            "command": np.array([*v_cmd, self.command.yaw_rate]),
-            "com": com3.copy(),
-            "com_ref": ref.com_pos.copy(),
-            "dcm_error": com + vel / om - ref.dcm,
-            "zmp": zm.copy(),
-            "zmp_ref": ref.zmp.copy(),
-            "phase": ref.phase,
-            "velocity_avg": v_avg,
-            "torque_ratio_max": float(torque_ratio.max()),
-            "push_active": self.pushes.current is not None,
-            "push_impulse_Ns": push.delivered if push else 0.0,
-            "push_nominal_Ns": push.impulse if push else 0.0,
-            "push_count": len(self.pushes.history),
-            "time": t,
-        }
-        return terms, termination, extra
+        c = e.command
+        cmd[i] = (c.vx, c.vy, c.yaw_rate)
+        vel_err[i] = math.hypot(v[0] - c.vx, v[1] - c.vy, yaw_rate - c.yaw_rate)
+    qa = e0._qadr
+    quat = np.array([e.data.qpos[qa + 3 : qa + 7] for e in envs])
+    w, x, y, z = quat.T
+    gx = 2 * (x * z - w * y)
+    gy = 2 * (y * z + w * x)
+    gz = 1 - 2 * (x * x + y * y)
+    tilt = np.stack([np.arctan2(gy, gz), np.arctan2(-gx, gz)], axis=1)
+    zm = np.array([c.zmp for c in contacts])
+    zmp_ref = np.array([ref.zmp for ref in refs])
+    seen = np.isfinite(zm).all(axis=1)
+    soles = np.array([c.sole_centre for c in contacts])[:, :, :2]
+    feet = np.array([ref.feet for ref in refs])[:, :, :2]
+    contact = np.array([ref.contact for ref in refs])
+    torque_ratio = np.array([np.abs(e.data.qfrc_actuator[e0._leg_dof]) for e in envs]) / e0._limits
+    com_ref = np.array([ref.com_pos for ref in refs])
+    dcm_err = com + vel / om - np.array([ref.dcm for ref in refs])
+    foot_errs = np.where(contact, np.hypot(*np.moveaxis(soles - feet, -1, 0)), np.nan)
+    terms = reward_terms(
+        cfg.reward,
+        com_err=np.hypot(*(com - com_ref).T),
+        dcm_err=np.hypot(*dcm_err.T),
+        zmp_err=np.where(seen, np.hypot(*(zm - zmp_ref).T), np.nan),
+        foot_errs=foot_errs,
+        vel_err=vel_err,
+        tilt=np.hypot(*tilt.T),
+        action=np.asarray(actions, dtype=float),
+        prev_action=np.asarray(prev_actions, dtype=float),
+        torque_ratio=torque_ratio,
+    )
+    reward = np.zeros(k)
+    for name in TERMS:
+        reward = reward + terms[name]
+    height = np.array([e.data.xpos[e0.robot.pelvis_id, 2] for e in envs])
+    tilted = np.abs(tilt).max(axis=1) > cfg.max_tilt
+    terminations = [
+        "pelvis_height"
+        if low
+        else "tilt"
+        if tip
+        else "non_foot_contact"
+        if c.non_foot_contact
+        else None
+        for low, tip, c in zip(height < cfg.min_pelvis_height, tilted, contacts, strict=True)
+    ]
+    pushes = [e.pushes for e in envs]
+    last = [p.history[-1] if p.history else None for p in pushes]
+    extra = {
+        "command": cmd,
+        "com": com3.copy(),
+        "com_ref": com_ref,
+        "dcm_error": dcm_err,
+        "zmp": zm,
+        "zmp_ref": zmp_ref,
+        "phase": [ref.phase for ref in refs],
+        "velocity_avg": v_avg,
+        "torque_ratio_max": torque_ratio.max(axis=1),
+        "push_active": np.array([p.current is not None for p in pushes]),
+        "push_impulse_Ns": np.array([p.delivered if p else 0.0 for p in last]),
+        "push_nominal_Ns": np.array([p.impulse if p else 0.0 for p in last]),
+        "push_count": np.array([len(p.history) for p in pushes]),
+        "time": times,
+    }
+    return terms, reward, terminations, extra

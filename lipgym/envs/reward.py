@@ -19,8 +19,6 @@ Each term is computed unweighted, then multiplied by its weight of :class:`Rewar
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numpy.typing import NDArray
 
@@ -42,39 +40,51 @@ TERMS = (
 )
 
 
-def _track(err: float, scale: float) -> float:
-    return math.exp(-((err / scale) ** 2))
+def _track(err: NDArray[np.float64], scale: float) -> NDArray[np.float64]:
+    return np.exp(-((err / scale) ** 2))
 
 
-def _mean_square(v: NDArray[np.float64]) -> float:
-    return float(np.dot(v, v)) / v.size
+def _mean_squares(v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """(K,) mean of the squares of each row of ``v`` (K, M) (one ``np.dot`` per row: the same
+    bits for a row in any batch)."""
+    return np.array([float(np.dot(row, row)) for row in v]) / v.shape[1]
 
 
 def reward_terms(
     w: RewardWeights,
     *,
-    com_err: float,
-    dcm_err: float,
-    zmp_err: float | None,
-    foot_errs: list[float],
-    vel_err: float,
-    tilt: float,
+    com_err: NDArray[np.float64],
+    dcm_err: NDArray[np.float64],
+    zmp_err: NDArray[np.float64],
+    foot_errs: NDArray[np.float64],
+    vel_err: NDArray[np.float64],
+    tilt: NDArray[np.float64],
     action: NDArray[np.float64],
     prev_action: NDArray[np.float64],
     torque_ratio: NDArray[np.float64],
-) -> dict[str, float]:
-    """Weighted reward terms (see the module docstring); errors are norms in SI units."""
-    da = action - prev_action
+) -> dict[str, NDArray[np.float64]]:
+    """Weighted reward terms (see the module docstring) of K robots, each a (K,) array.
+
+    The errors are norms in SI units, each (K,): ``zmp_err`` NaN where no foot is loaded,
+    ``foot_errs`` (K, 2) NaN for a foot the plan has in the air; ``action``, ``prev_action``
+    (K, A), ``torque_ratio`` (K, 12).
+    """
+    k = len(com_err)
+    planted = np.isfinite(foot_errs)
+    feet = np.where(planted, _track(np.where(planted, foot_errs, 0.0), w.foot_scale), 0.0)
+    n_feet = planted.sum(axis=1)
+    foot = np.divide(feet.sum(axis=1), n_feet, out=np.zeros(k), where=n_feet > 0)
+    seen = np.isfinite(zmp_err)
+    zmp = w.zmp_tracking * _track(np.where(seen, zmp_err, 0.0), w.zmp_scale)
     return {
         "com_tracking": w.com_tracking * _track(com_err, w.com_scale),
         "dcm_tracking": w.dcm_tracking * _track(dcm_err, w.dcm_scale),
-        "zmp_tracking": 0.0 if zmp_err is None else w.zmp_tracking * _track(zmp_err, w.zmp_scale),
-        "foot_placement": w.foot_placement
-        * (sum(_track(e, w.foot_scale) for e in foot_errs) / len(foot_errs) if foot_errs else 0.0),
+        "zmp_tracking": np.where(seen, zmp, 0.0),
+        "foot_placement": w.foot_placement * foot,
         "velocity_tracking": w.velocity_tracking * _track(vel_err, w.velocity_scale),
         "upright": w.upright * _track(tilt, w.upright_scale),
-        "alive": w.alive,
-        "action_magnitude": -w.action_magnitude * _mean_square(action),
-        "action_rate": -w.action_rate * _mean_square(da),
-        "torque": -w.torque * _mean_square(torque_ratio),
+        "alive": np.full(k, w.alive),
+        "action_magnitude": -w.action_magnitude * _mean_squares(action),
+        "action_rate": -w.action_rate * _mean_squares(action - prev_action),
+        "torque": -w.torque * _mean_squares(torque_ratio),
     }

@@ -34,11 +34,52 @@ from numpy.typing import NDArray
 from lipgym.control import AnalyticalController
 from lipgym.control.batch_controller import BatchAnalyticalController
 from lipgym.envs.config import WalkEnvConfig, make_config
-from lipgym.envs.measure import observe_batch
+from lipgym.envs.measure import observe_batch, reward_batch
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.robots import G1, LoadedRobot, load_model
 
 __all__ = ["ContactRow", "G1WalkVectorEnv"]
+
+
+def _put(infos: dict[str, Any], key: str, rows: list[int], values: Any, n: int) -> None:
+    """Gymnasium's vector info layout: ``values`` (one per robot of ``rows``; a dict of such
+    recursively) into ``infos[key]`` (N rows) and its mask ``infos["_" + key]``."""
+    if isinstance(values, dict):
+        sub = infos.setdefault(key, {})
+        for k, v in values.items():
+            _put(sub, k, rows, v, n)
+    else:
+        arr = infos.get(key)
+        if arr is None:
+            if isinstance(values, list):
+                arr = np.full(n, None, dtype=object)
+            else:
+                values = np.asarray(values)
+                arr = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
+            infos[key] = arr
+        if isinstance(values, list):
+            for i, v in zip(rows, values, strict=True):
+                arr[i] = v
+        else:
+            arr[rows] = values
+    mask = infos.get(f"_{key}")
+    if mask is None:
+        mask = infos[f"_{key}"] = np.zeros(n, dtype=bool)
+    mask[rows] = True
+
+
+def _select(infos: dict[str, Any], rows: NDArray[np.bool_]) -> dict[str, Any]:
+    """A copy of vector ``infos`` holding only the robots of the boolean mask ``rows``."""
+    out: dict[str, Any] = {}
+    for key, value in infos.items():
+        if key.startswith("_"):
+            continue
+        mask = infos[f"_{key}"] & rows
+        if not mask.any():
+            continue
+        out[key] = _select(value, rows) if isinstance(value, dict) else value.copy()
+        out[f"_{key}"] = mask
+    return out
 
 
 class ContactRow:
@@ -251,26 +292,46 @@ class G1WalkVectorEnv(VectorEnv):
             if act[j]:
                 envs[i]._apply_control(out.ctrl[j], yaw[j])
 
-    def _finish(self, g: int, active: NDArray[np.bool_]) -> list[tuple]:
-        """``_finish_step`` of group ``g``'s stepping robots, measured in one batch; a list of
-        (robot, its step's result)."""
+    def _finish(self, g: int, active: NDArray[np.bool_], infos: dict[str, Any]) -> None:
+        """Observation, reward, termination and info of group ``g``'s stepping robots: the
+        stable ones measured, observed and rewarded in one batch (the single env's functions),
+        the unstable ones as the single env ends them."""
         envs, chunk = self.envs, self._chunks[g]
         stepping = [(j, i) for j, i in enumerate(chunk) if active[i]]
-        stable = [(j, i) for j, i in stepping if not envs[i]._is_unstable()]
-        results = {}
-        if stable:
-            refs, contacts, com, com_vel = self._batches[g].observe(
-                [j for j, _ in stable],
-                [self._models[g][j] for j, _ in stable],
-                [self._datas[g][j] for j, _ in stable],
-            )
-            rows = [ContactRow(contacts, row) for row in range(len(stable))]
-            sub = [envs[i] for _, i in stable]  # their step's action is the last one now
-            obs = observe_batch(sub, refs, rows, com, com_vel, [e._action for e in sub])
-            for row, (_, i) in enumerate(stable):
-                seen = (refs[row], rows[row], com[row], com_vel[row])
-                results[i] = envs[i]._finish_step(seen, obs[row])
-        return [(i, results[i] if i in results else envs[i]._finish_step()) for _, i in stepping]
+        stable = []
+        for j, i in stepping:
+            if envs[i]._is_unstable():
+                obs, r, term, trunc, info = envs[i]._finish_step()
+                self._obs[i], self._rewards[i] = obs, r
+                self._terminated[i], self._truncated[i] = term, trunc
+                infos = self._add_info(infos, info, i)
+            else:
+                stable.append((j, i))
+        if not stable:
+            return
+        sub = [envs[i] for _, i in stable]
+        rows = [i for _, i in stable]
+        actions = [e._action for e in sub]
+        prevs = [e._advance() for e in sub]
+        refs, contacts, com, com_vel = self._batches[g].observe(
+            [j for j, _ in stable],
+            [self._models[g][j] for j, _ in stable],
+            [self._datas[g][j] for j, _ in stable],
+        )
+        seen = [ContactRow(contacts, row) for row in range(len(stable))]
+        self._obs[rows] = observe_batch(sub, refs, seen, com, com_vel, actions)
+        terms, reward, terminations, extra = reward_batch(
+            sub, refs, seen, com, com_vel, actions, prevs
+        )
+        terminated = np.array([t is not None for t in terminations])
+        steps = np.array([e._steps for e in sub])
+        self._rewards[rows] = reward
+        self._terminated[rows] = terminated
+        self._truncated[rows] = ~terminated & (steps >= self.config.max_episode_steps)
+        _put(infos, "reward_terms", rows, terms, self.num_envs)
+        _put(infos, "termination", rows, terminations, self.num_envs)
+        for key, value in extra.items():
+            _put(infos, key, rows, value, self.num_envs)
 
     def _physics(self, index: list[int], active: NDArray[np.bool_]) -> None:
         """The physics substeps of the robots ``index`` that are stepping and still stable."""
@@ -313,18 +374,24 @@ class G1WalkVectorEnv(VectorEnv):
                 job.result()
         infos: dict[str, Any] = {}
         rewards, terminated, truncated = self._rewards, self._terminated, self._truncated
-        done = [r for g in range(len(self._chunks)) for r in self._finish(g, active)]
-        for i, (obs, r, term, trunc, info) in sorted(done, key=lambda x: x[0]):
-            if self.max_episode_steps is not None and envs[i]._steps >= self.max_episode_steps:
-                trunc = True  # as gym.make's TimeLimit wrapper
-            if self.autoreset_mode == AutoresetMode.SAME_STEP and (term or trunc):
-                first, reset_info = envs[i].reset()
-                infos = self._add_info(infos, {"final_obs": obs, "final_info": info}, i)
-                infos = self._add_info(infos, reset_info, i)
-                obs = first
-            else:
-                infos = self._add_info(infos, info, i)
-            self._obs[i], rewards[i], terminated[i], truncated[i] = obs, r, term, trunc
+        for g in range(len(self._chunks)):
+            self._finish(g, active, infos)
+        if self.max_episode_steps is not None:  # as gym.make's TimeLimit wrapper
+            steps = np.array([e._steps for e in envs])
+            truncated |= active & (steps >= self.max_episode_steps)
+        if self.autoreset_mode == AutoresetMode.SAME_STEP:
+            done = active & (terminated | truncated)
+            if done.any():
+                final = _select(infos, done)
+                for key in [k for k in infos if not k.startswith("_")]:
+                    infos[f"_{key}"] = infos[f"_{key}"] & ~done
+                final_obs = np.full(n, None, dtype=object)
+                for i in np.flatnonzero(done):
+                    final_obs[i] = self._obs[i].copy()
+                    self._obs[i], reset_info = envs[i].reset()
+                    infos = self._add_info(infos, reset_info, int(i))
+                infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+                infos["final_info"], infos["_final_info"] = final, done.copy()
         if resetting is not None:
             for i in np.flatnonzero(resetting):
                 self._obs[i], info = envs[i].reset()

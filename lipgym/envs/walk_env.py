@@ -308,26 +308,26 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         bad-acceleration/position/velocity warnings)."""
         return self._unstable or bool(self.data.warning.number[_UNSTABLE].any())
 
-    def _finish_step(
-        self, observed: tuple | None = None, obs: NDArray[np.float32] | None = None
-    ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        """Observation, reward, termination and info of the step just simulated (``observed``:
-        the controller's ``observe()`` of it, and ``obs`` the observation, when the caller
-        computed them already)."""
+    def _advance(self) -> NDArray[np.float64]:
+        """Count the step just simulated and make its action the last one; returns the action
+        before it."""
+        self._steps += 1
+        prev_action = self._last_action
+        self._last_action = self._action
+        return prev_action
+
+    def _finish_step(self) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """Observation, reward, termination and info of the step just simulated."""
         cfg, data, ctl = self.config, self.data, self.controller
         a = self._action
         unstable = self._is_unstable()
-        self._steps += 1
-        prev_action = self._last_action
-        self._last_action = a
+        prev_action = self._advance()
         if unstable:
             obs = np.zeros(self.layout.size, dtype=np.float32)
             info = {"termination": "unstable", "reward_terms": {}}
             return obs, 0.0, True, False, info
-        if observed is None:
-            observed = ctl.observe(data)
-        if obs is None:
-            obs = self._observe(*observed)
+        observed = ctl.observe(data)
+        obs = self._observe(*observed)
         terms, termination, extra = self._reward_and_termination(*observed, a, prev_action)
         reward = float(sum(terms.values()))
         terminated = termination is not None
