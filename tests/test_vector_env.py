@@ -10,12 +10,13 @@ from gymnasium.vector import AutoresetMode
 
 import lipgym  # noqa: F401  (registers the ids)
 from agents.training.vector_adapter import VectorEnvAdapter, make_batched_vec_env, unbatch_info
-from lipgym.envs import G1WalkVectorEnv
+from lipgym.envs import G1WalkVectorEnv, G1WalkWorkersVectorEnv
 
 ID = "lipgym/G1Walk-v0"
 
 
 def _vec(robot, n, env_id=ID, **kw):
+    kw.setdefault("num_workers", 1)  # in this process: its envs can be inspected
     return gym.make_vec(
         env_id, num_envs=n, vectorization_mode="vector_entry_point", robot=robot, **kw
     )
@@ -30,6 +31,9 @@ def _actions(rng, n, size, scale=0.3):
 
 
 def test_make_vec_gives_the_batched_env(robot):
+    workers = gym.make_vec(ID, num_envs=3, vectorization_mode="vector_entry_point", num_workers=2)
+    assert isinstance(workers, G1WalkWorkersVectorEnv) and workers.num_workers == 2
+    workers.close()
     venv = _vec(robot, 3)
     assert isinstance(venv, G1WalkVectorEnv)
     assert venv.num_envs == 3
@@ -182,3 +186,40 @@ def test_sb3_adapter_gives_the_episodes_of_dummy_vec_env(robot):
     ours.close()
     with pytest.raises(ValueError, match="SameStep"):
         VectorEnvAdapter(_vec(robot, 1))
+
+
+def test_worker_processes_make_the_same_transitions(robot):
+    """Robots spread over 2 worker processes step as the same robots in one process: the same
+    observations, rewards, flags and infos, through episode ends and autoresets."""
+    n, kw = 5, {"max_episode_steps": 7, "push_interval_range": (0.1, 0.2)}
+    ours = _vec(robot, n, "lipgym/G1WalkPush-v0", num_workers=2, **kw)
+    ref = _vec(robot, n, "lipgym/G1WalkPush-v0", **kw)
+    assert isinstance(ours, G1WalkWorkersVectorEnv)
+    cmd = np.array([[0.1 * i, 0.0, 0.0] for i in range(n)])
+    o1, i1 = ours.reset(seed=11, options={"command": cmd})
+    o2, i2 = ref.reset(seed=11, options={"command": cmd})
+    np.testing.assert_array_equal(o1, o2)
+    np.testing.assert_array_equal(i1["command"], i2["command"])
+    rng = np.random.default_rng(2)
+    stepped = 0
+    for _ in range(16):
+        a = _actions(rng, n, 12)
+        r1, r2 = ours.step(a), ref.step(a)
+        for x, y in zip(r1[:4], r2[:4], strict=True):
+            np.testing.assert_array_equal(x, y)
+        assert r1[4].keys() == r2[4].keys()
+        if "reward_terms" not in r1[4]:  # every robot reset in this step
+            continue
+        stepped += 1
+        for key in ("_reward_terms", "termination", "push_count", "time"):
+            np.testing.assert_array_equal(r1[4][key], r2[4][key])
+        np.testing.assert_array_equal(
+            r1[4]["reward_terms"]["com_tracking"], r2[4]["reward_terms"]["com_tracking"]
+        )
+    assert stepped >= 12
+    bad = np.zeros((n, 12))
+    bad[3, 0] = np.inf
+    with pytest.raises(ValueError, match="robot 3"):
+        ours.step(bad)
+    ours.close()
+    ref.close()

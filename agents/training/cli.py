@@ -176,14 +176,15 @@ def build_parser() -> argparse.ArgumentParser:
         "--vec-env",
         choices=VEC_ENV_KINDS,
         default="batched",
-        help="batched: every env in this process, physics in threads (lipgym's vector env, "
-        "the default); subproc: one process per env; dummy: SB3's DummyVecEnv",
+        help="batched: lipgym's vector env, a batch of envs per worker process (the "
+        "default); subproc: one process per env; dummy: SB3's DummyVecEnv",
     )
     p.add_argument(
-        "--physics-threads",
-        type=bounded_int(1, 256, "threads"),
+        "--vec-workers",
+        type=bounded_int(1, 256, "processes"),
         default=None,
-        help="threads stepping the batched env's physics (default: the usable CPUs)",
+        help="worker processes of the batched env, each stepping a batch of the envs "
+        "(default: the usable CPUs)",
     )
     p.add_argument("--no-subproc", action="store_true", help="same as --vec-env dummy")
     p.add_argument(
@@ -315,7 +316,7 @@ def main(argv: list[str] | None = None) -> Path:
         kind="dummy" if args.no_subproc else args.vec_env,
         pin=not args.no_pin,
         spin_s=1e-3 * args.worker_spin_ms,
-        num_threads=args.physics_threads,
+        num_workers=args.vec_workers,
     )
     eval_kwargs = {**env_kwargs, **EVAL_OVERRIDES}
     # one env per evaluation episode, each reseeded (seed + 10000 + i) before every evaluation

@@ -129,12 +129,12 @@ def make_vec_env(
     pin: bool = True,
     spin_s: float = DEFAULT_SPIN_S,
     kind: str | None = None,
-    num_threads: int | None = None,
+    num_workers: int | None = None,
 ) -> VecEnv:
     """``n_envs`` envs seeded ``seed … seed + n_envs − 1``, with episode statistics.
 
-    ``kind`` (one of :data:`VEC_ENV_KINDS`): ``"batched"``, the env's own vector env (every
-    robot in this process, the physics on ``num_threads`` threads;
+    ``kind`` (one of :data:`VEC_ENV_KINDS`): ``"batched"``, the env's own vector env (one
+    batch of robots per worker process, ``num_workers`` of them, default the usable CPUs;
     :func:`agents.training.vector_adapter.make_batched_vec_env`); ``"subproc"``, a
     :class:`PinnedSubprocVecEnv` of Monitor-wrapped envs (a ``DummyVecEnv`` for one env);
     ``"dummy"``, SB3's ``DummyVecEnv``. ``None``: ``"subproc"`` if ``subproc`` else ``"dummy"``.
@@ -150,7 +150,7 @@ def make_vec_env(
     if kind == "batched":
         from agents.training.vector_adapter import make_batched_vec_env
 
-        return make_batched_vec_env(env_id, n_envs, seed, env_kwargs, num_threads=num_threads)
+        return make_batched_vec_env(env_id, n_envs, seed, env_kwargs, num_workers=num_workers)
     if kind == "subproc" and n_envs > 1:
         cls: type[VecEnv] = PinnedSubprocVecEnv
         kwargs: dict[str, Any] | None = {"pin": pin, "spin_s": spin_s}

@@ -102,6 +102,9 @@ class VectorEnvAdapter(VecEnv):
         return [envs[i] for i in self._get_indices(indices)]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        if getattr(self.venv, "envs", None) is None and hasattr(self.venv, "get_attr"):
+            values = self.venv.get_attr(attr_name)  # e.g. from worker processes
+            return [values[i] for i in self._get_indices(indices)]
         return [getattr(env, attr_name) for env in self._envs(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
@@ -141,16 +144,16 @@ def make_batched_vec_env(
     n_envs: int,
     seed: int,
     env_kwargs: dict[str, Any] | None = None,
-    num_threads: int | None = None,
+    num_workers: int | None = None,
 ) -> VecEnv:
-    """``n_envs`` robots of ``env_id``'s vector env in this process (physics on
-    ``num_threads`` threads), seeded ``seed … seed + n_envs − 1``, as an SB3 ``VecEnv`` with
-    episode statistics (``VecMonitor``)."""
+    """``n_envs`` robots of ``env_id``'s vector env over ``num_workers`` processes (default
+    the usable CPUs; 1: in this process), seeded ``seed … seed + n_envs − 1``, as an SB3
+    ``VecEnv`` with episode statistics (``VecMonitor``)."""
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     kwargs = dict(env_kwargs or {})
-    if num_threads is not None:
-        kwargs["num_threads"] = num_threads
+    if num_workers is not None:
+        kwargs["num_workers"] = num_workers
     venv = gym.make_vec(
         env_id,
         num_envs=n_envs,

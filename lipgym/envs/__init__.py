@@ -15,8 +15,10 @@ Registered ids (``import lipgym`` registers them):
   ``G1WalkPush...`` twins (:data:`PRESET_ENV_IDS`).
 
 ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", **overrides)`` gives
-:class:`G1WalkVectorEnv`: N robots in one process, the physics stepped in threads, the same
-transitions as N single envs seeded ``seed … seed + N − 1``.
+the batched vector env: N robots with one batched controller per group, one group per worker
+process (:class:`G1WalkWorkersVectorEnv`, ``num_workers`` default the usable CPUs) or all in
+this process (:class:`G1WalkVectorEnv`, ``num_workers=1``); the same transitions as N single
+envs seeded ``seed … seed + N − 1``.
 
 ``gym.make(id, **overrides)`` sets :class:`WalkEnvConfig` fields (see :func:`make_config`), except
 ``max_episode_steps``, which Gymnasium itself takes for a ``TimeLimit`` wrapper (it truncates
@@ -32,7 +34,8 @@ import gymnasium as gym
 from lipgym.control import CONTROLLER_PRESETS, DEFAULT_PRESET
 from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig, make_config
 from lipgym.envs.observation import ObservationLayout
-from lipgym.envs.vector_env import G1WalkVectorEnv
+from lipgym.envs.vector_env import G1WalkVectorEnv, make_vector_env
+from lipgym.envs.vector_workers import G1WalkWorkersVectorEnv
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.errors import ConfigError
 
@@ -41,12 +44,14 @@ __all__ = [
     "PRESET_ENV_IDS",
     "G1WalkEnv",
     "G1WalkVectorEnv",
+    "G1WalkWorkersVectorEnv",
     "ObservationLayout",
     "PerturbationConfig",
     "RewardWeights",
     "WalkEnvConfig",
     "env_id_for",
     "make_config",
+    "make_vector_env",
     "register_envs",
 ]
 
@@ -98,6 +103,6 @@ def register_envs() -> None:
         gym.register(
             id=env_id,
             entry_point="lipgym.envs.walk_env:G1WalkEnv",
-            vector_entry_point="lipgym.envs.vector_env:G1WalkVectorEnv",
+            vector_entry_point="lipgym.envs.vector_env:make_vector_env",
             kwargs=kwargs,
         )

@@ -38,7 +38,24 @@ from lipgym.envs.measure import observe_batch, reward_batch
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.robots import G1, LoadedRobot, load_model
 
-__all__ = ["ContactRow", "G1WalkVectorEnv"]
+__all__ = ["ContactRow", "G1WalkVectorEnv", "make_vector_env"]
+
+
+def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any) -> VectorEnv:
+    """The registered ids' ``vector_entry_point``: N robots over ``num_workers`` processes
+    (default: the usable CPUs; :class:`~lipgym.envs.vector_workers.G1WalkWorkersVectorEnv`),
+    or in this process (:class:`G1WalkVectorEnv`) with one worker or one robot. ``kwargs``: the
+    vector env's arguments."""
+    if num_workers is None:
+        num_workers = _threads(None, 1 << 30)
+    if not (isinstance(num_workers, int) and num_workers >= 1):
+        raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
+    if min(num_workers, num_envs) <= 1:
+        return G1WalkVectorEnv(num_envs, **kwargs)
+    from lipgym.envs.vector_workers import G1WalkWorkersVectorEnv
+
+    kwargs.pop("num_threads", None)  # each worker steps its physics in its own thread
+    return G1WalkWorkersVectorEnv(num_envs, num_workers=num_workers, **kwargs)
 
 
 def _put(infos: dict[str, Any], key: str, rows: list[int], values: Any, n: int) -> None:
@@ -132,6 +149,7 @@ class G1WalkVectorEnv(VectorEnv):
         robot: LoadedRobot | None = None,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         num_threads: int | None = None,
+        pipeline: bool = False,
         max_episode_steps: int | None = None,
         **overrides: Any,
     ) -> None:
@@ -156,8 +174,14 @@ class G1WalkVectorEnv(VectorEnv):
             shared = copy.deepcopy(self.robot.model)
         n = self.num_envs
         self.num_threads = _threads(num_threads, n)
-        # one batched controller per group of robots (one group per physics thread)
-        chunks = [c.tolist() for c in np.array_split(np.arange(n), self.num_threads) if len(c)]
+        self.pipeline = bool(pipeline) and self.num_threads > 1
+        # the physics threads' shares of the robots
+        self._phys_chunks = [
+            c.tolist() for c in np.array_split(np.arange(n), self.num_threads) if len(c)
+        ]
+        # one batched controller per group of robots: all of them, or (pipelined) one group
+        # per physics thread
+        chunks = self._phys_chunks if self.pipeline else [list(range(n))]
         self._chunks = chunks
         self._batches = [
             BatchAnalyticalController(self.robot, self.config.controller, len(c)) for c in chunks
@@ -362,6 +386,12 @@ class G1WalkVectorEnv(VectorEnv):
             for _ in range(self.n_ticks):
                 self._control(0, active)
                 self._physics(self._chunks[0], active)
+        elif not self.pipeline:  # the controllers, then the physics on every thread
+            for _ in range(self.n_ticks):
+                self._control(0, active)
+                jobs = [self._pool.submit(self._physics, c, active) for c in self._phys_chunks]
+                for job in jobs:
+                    job.result()
         else:  # pipelined: a group's controllers run while the other groups' physics does
             jobs: list = [None] * len(self._chunks)
             for _ in range(self.n_ticks):

@@ -1,0 +1,278 @@
+"""The batched vector env spread over worker processes: one batch of robots per CPU.
+
+:class:`G1WalkWorkersVectorEnv` splits its N robots into one contiguous group per worker; each
+worker process steps its group as a :class:`~lipgym.envs.vector_env.G1WalkVectorEnv` (the
+batched controller, observation and reward, its physics in the worker's own thread) and the
+main process only scatters the actions and gathers the results. On a small machine this is
+what scales: the controller's batched Python runs on every core at once, where physics threads
+in one process share one interpreter lock and one core's caches with it (measured in
+docs/benchmarks.md). Robot ``i`` makes exactly the transitions of robot ``i`` of one
+:class:`G1WalkVectorEnv` (and of a single env seeded ``seed + i``), tested.
+
+Each worker is pinned to one CPU (round robin over the usable ones, where the platform allows)
+and polls its pipe for up to ``spin_s`` before it blocks, so in a rollout it catches the next
+action awake.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import os
+import time
+import traceback
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+from numpy.typing import NDArray
+
+__all__ = ["G1WalkWorkersVectorEnv", "merge_infos"]
+
+
+def _recv(conn: mp.connection.Connection, spin_s: float) -> Any:
+    """``conn.recv()``, polling (yielding the CPU) for up to ``spin_s`` before it blocks."""
+    if spin_s > 0.0 and not conn.poll():
+        end = time.perf_counter() + spin_s
+        while time.perf_counter() < end:
+            os.sched_yield()
+            if conn.poll():
+                break
+    return conn.recv()
+
+
+def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float) -> None:
+    from lipgym.envs.vector_env import G1WalkVectorEnv
+
+    if cpu is not None:
+        os.sched_setaffinity(0, {cpu})
+    try:
+        env = G1WalkVectorEnv(n, num_threads=1, **kwargs)
+    except Exception:  # reported to the main process
+        conn.send(("error", traceback.format_exc()))
+        conn.close()
+        return
+    conn.send(("ok", (env.single_observation_space, env.single_action_space, env.metadata)))
+    while True:
+        try:
+            cmd, arg = _recv(conn, spin_s)
+        except EOFError:
+            break
+        try:
+            if cmd == "step":
+                out: Any = env.step(arg)
+            elif cmd == "reset":
+                out = env.reset(**arg)
+            elif cmd == "render":
+                out = env.render()
+            elif cmd == "get_attr":
+                out = [getattr(e, arg) for e in env.envs]
+            elif cmd == "close":
+                env.close()
+                conn.send(("ok", None))
+                break
+            else:
+                raise ValueError(f"unknown command {cmd!r}")
+        except Exception:  # reported to the main process
+            conn.send(("error", traceback.format_exc()))
+            continue
+        conn.send(("ok", out))
+    conn.close()
+
+
+def merge_infos(parts: list[dict[str, Any]], starts: list[int], n: int) -> dict[str, Any]:
+    """Gymnasium vector infos of consecutive groups of robots (group k's rows start at robot
+    ``starts[k]``) as the infos of all ``n`` robots (arrays and ``_key`` masks, recursively)."""
+    out: dict[str, Any] = {}
+    for part, start in zip(parts, starts, strict=True):
+        for key, value in part.items():
+            if isinstance(value, dict):
+                continue
+            rows = slice(start, start + len(value))
+            arr = out.get(key)
+            if arr is None:
+                arr = out[key] = (
+                    np.full(n, None, dtype=object)
+                    if value.dtype == object
+                    else np.zeros((n, *value.shape[1:]), dtype=value.dtype)
+                )
+            arr[rows] = value
+    for key in {k for part in parts for k, v in part.items() if isinstance(v, dict)}:
+        subs = [part.get(key, {}) for part in parts]
+        out[key] = merge_infos(subs, starts, n)
+    for part in parts:  # masks of keys a group lacks: False there
+        for key in part:
+            if not key.startswith("_"):
+                out.setdefault(f"_{key}", np.zeros(n, dtype=bool))
+    return out
+
+
+class G1WalkWorkersVectorEnv(VectorEnv):
+    """N robots of the batched vector env over ``num_workers`` processes (module docstring).
+
+    Args:
+        num_envs: number of robots N.
+        num_workers: worker processes (default: the usable CPUs), at most N.
+        render_mode: ``None`` or ``"rgb_array"``.
+        autoreset_mode: as :class:`~lipgym.envs.vector_env.G1WalkVectorEnv`'s.
+        start_method: multiprocessing start method (``"fork"``: fast, the workers inherit the
+            loaded modules; ``"spawn"`` where fork is unsafe).
+        spin_s: how long (s) a worker polls for its next command before it blocks.
+        **kwargs: the :class:`G1WalkVectorEnv` arguments (config, overrides,
+            ``max_episode_steps``); each worker loads its own robot.
+    """
+
+    metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "autoreset_mode": None}
+
+    def __init__(
+        self,
+        num_envs: int,
+        num_workers: int | None = None,
+        render_mode: str | None = None,
+        autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
+        start_method: str = "fork",
+        spin_s: float = 0.002,
+        **kwargs: Any,
+    ) -> None:
+        if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
+            raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
+        cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_setaffinity") else None
+        if num_workers is None:
+            num_workers = len(cpus) if cpus else (os.cpu_count() or 1)
+        if not (isinstance(num_workers, int) and num_workers >= 1):
+            raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
+        if not 0.0 <= spin_s <= 0.1:
+            raise ValueError(f"spin_s must be in [0, 0.1] s, got {spin_s}")
+        mode = AutoresetMode(autoreset_mode)
+        self.num_envs = n = int(num_envs)
+        self.num_workers = min(num_workers, n)
+        self.render_mode = render_mode
+        self.autoreset_mode = mode
+        groups = [g for g in np.array_split(np.arange(n), self.num_workers) if len(g)]
+        self._starts = [int(g[0]) for g in groups]
+        self._sizes = [len(g) for g in groups]
+        ctx = mp.get_context(start_method)
+        wkw = {**kwargs, "render_mode": render_mode, "autoreset_mode": mode}
+        self._conns, self._procs = [], []
+        for k, size in enumerate(self._sizes):
+            parent, child = ctx.Pipe()
+            cpu = cpus[k % len(cpus)] if cpus else None
+            proc = ctx.Process(target=_worker, args=(child, size, wkw, cpu, spin_s), daemon=True)
+            proc.start()
+            child.close()
+            self._conns.append(parent)
+            self._procs.append(proc)
+        self.closed = False
+        spaces = self._gather()
+        obs_space, act_space, meta = spaces[0]
+        self.single_observation_space = obs_space
+        self.single_action_space = act_space
+        self.observation_space = batch_space(obs_space, n)
+        self.action_space = batch_space(act_space, n)
+        self.metadata = {**meta, "autoreset_mode": mode}
+        self.action_size = int(act_space.shape[0])
+
+    def _gather(self) -> list[Any]:
+        out, error = [], None
+        for conn in self._conns:
+            status, value = conn.recv()
+            if status == "error":
+                error = error or value
+            out.append(value)
+        if error is not None:
+            raise RuntimeError(f"a vector env worker failed:\n{error}")
+        return out
+
+    def _send(self, cmd: str, args: list[Any]) -> list[Any]:
+        for conn, arg in zip(self._conns, args, strict=True):
+            conn.send((cmd, arg))
+        return self._gather()
+
+    def _split(self, x: NDArray) -> list[NDArray]:
+        return [x[s : s + m] for s, m in zip(self._starts, self._sizes, strict=True)]
+
+    def reset(
+        self,
+        *,
+        seed: int | list[int | None] | None = None,
+        options: dict[str, Any] | None = None,
+    ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """As :meth:`G1WalkVectorEnv.reset`: an int ``seed`` gives robot i ``seed + i``."""
+        n = self.num_envs
+        if seed is None:
+            seeds: list[int | None] = [None] * n
+        elif isinstance(seed, int | np.integer):
+            seeds = [int(seed) + i for i in range(n)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != n:
+                raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
+        options = dict(options or {})
+        per_robot = {}
+        for key in ("reset_mask", "command"):
+            if key in options:
+                v = np.asarray(options[key])
+                if key == "command" and v.shape == (3,):
+                    continue
+                if v.shape[:1] != (n,):
+                    raise ValueError(f"options[{key!r}] must have {n} rows, got shape {v.shape}")
+                per_robot[key] = self._split(v)
+                del options[key]
+        args = []
+        for k, (s, m) in enumerate(zip(self._starts, self._sizes, strict=True)):
+            opts = {**options, **{key: v[k] for key, v in per_robot.items()}}
+            args.append({"seed": seeds[s : s + m], "options": opts})
+        parts = self._send("reset", args)
+        obs = np.concatenate([p[0] for p in parts])
+        return obs, merge_infos([p[1] for p in parts], self._starts, n)
+
+    def step(
+        self, actions: NDArray
+    ) -> tuple[
+        NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict
+    ]:
+        """As :meth:`G1WalkVectorEnv.step`; every action is checked before any robot steps."""
+        a = np.asarray(actions, dtype=np.float64)
+        shape = (self.num_envs, self.action_size)
+        if a.shape != shape and a.size == self.num_envs * self.action_size:
+            a = a.reshape(shape)
+        if a.shape != shape:
+            raise ValueError(f"actions must have shape {shape}, got {np.shape(actions)}")
+        finite = np.isfinite(a).all(axis=1)
+        if not finite.all():
+            bad = np.flatnonzero(~finite).tolist()
+            raise ValueError(
+                f"actions must be finite: robot {bad[0]} (of robots {bad}) has NaN or inf; "
+                "nothing was applied"
+            )
+        parts = self._send("step", self._split(a))
+        obs = np.concatenate([p[0] for p in parts])
+        rewards = np.concatenate([p[1] for p in parts])
+        terminated = np.concatenate([p[2] for p in parts])
+        truncated = np.concatenate([p[3] for p in parts])
+        infos = merge_infos([p[4] for p in parts], self._starts, self.num_envs)
+        return obs, rewards, terminated, truncated, infos
+
+    def render(self) -> tuple[NDArray[np.uint8], ...] | None:
+        """One RGB frame per robot (``render_mode="rgb_array"``)."""
+        if self.render_mode is None:
+            return None
+        return tuple(f for part in self._send("render", [None] * len(self._conns)) for f in part)
+
+    def get_attr(self, name: str) -> list[Any]:
+        """Attribute ``name`` of every robot's env (picklable values only)."""
+        return [v for part in self._send("get_attr", [name] * len(self._conns)) for v in part]
+
+    def close_extras(self, **kwargs: Any) -> None:
+        """Close the workers' envs and join them."""
+        for conn in self._conns:
+            try:
+                conn.send(("close", None))
+                conn.recv()
+            except (BrokenPipeError, EOFError, ConnectionResetError):
+                pass
+            conn.close()
+        for proc in self._procs:
+            proc.join(timeout=10)
+            if proc.is_alive():
+                proc.terminate()
