@@ -5,8 +5,9 @@
 Trains PPO with ``agents/ppo.yml``'s hyperparameters (one torch thread, as ``train.py``) for
 ``--steps`` env steps from scratch, once per round for each setup, side by side in one run:
 ``DummyVecEnv`` of 4 (one process), SB3's ``SubprocVecEnv`` of 2, and
-``agents.training.vec_env.PinnedSubprocVecEnv`` (``train.py``'s default) of 2 with blocking and with
-polling workers, and of 4. Prints the median steps/s of each setup and its ratio to the
+``agents.training.vec_env.PinnedSubprocVecEnv`` of 2 with blocking and with polling workers, and
+of 4, and lipgym's batched vector env (``train.py``'s default) of 4 and of 16 robots on 2
+worker processes. Prints the median steps/s of each setup and its ratio to the
 ``DummyVecEnv``.
 """
 
@@ -27,6 +28,8 @@ SETUPS = (
     ("PinnedSubprocVecEnv of 2, workers block", "pinned", 2, {"spin_s": 0.0}),
     ("PinnedSubprocVecEnv of 2 (train.py default)", "pinned", 2, {}),
     ("PinnedSubprocVecEnv of 4", "pinned", 4, {}),
+    ("batched vector env of 4, 2 workers", "batched", 4, {"num_workers": 2}),
+    ("batched vector env of 16, 2 workers (train.py default)", "batched", 16, {"num_workers": 2}),
 )
 
 
@@ -42,6 +45,8 @@ def _venv(env_id: str, kind: str, n: int, kwargs: dict):
             vec_env_cls=SubprocVecEnv,
             vec_env_kwargs={"start_method": "fork"},
         )
+    if kind == "batched":
+        return make_vec_env(env_id, n, 0, kind="batched", **kwargs)
     return make_vec_env(env_id, n, 0, subproc=kind == "pinned", **kwargs)
 
 
@@ -78,9 +83,9 @@ def main(argv: list[str] | None = None) -> dict:
     med = {k: float(np.median(v)) for k, v in runs.items()}
     base = med[SETUPS[0][0]]
     print(f"\n{args.env}, PPO (agents/ppo.yml), {args.steps} steps, median of {args.rounds}")
-    print(f"{'setup':<48}{'steps/s':>9}{'vs dummy':>10}")
+    print(f"{'setup':<58}{'steps/s':>9}{'vs dummy':>10}")
     for name, value in med.items():
-        print(f"{name:<48}{value:>9.0f}{value / base:>9.2f}×")
+        print(f"{name:<58}{value:>9.0f}{value / base:>9.2f}×")
     return {"env": args.env, "steps": args.steps, "rounds": runs}
 
 

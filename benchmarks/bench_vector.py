@@ -11,7 +11,9 @@ machine hits every row alike):
   stepped ``n_sub`` ``mj_step`` per env step with its controls held, on 1 and on T threads
   (the bound the batched env's physics runs into);
 - ``vector N``: ``gym.make_vec(..., num_envs=N, vectorization_mode="vector_entry_point")``
-  with T physics threads, zero actions, and the memory it added to its process (RSS, MiB);
+  over T worker processes (its default on T CPUs), zero actions, and the memory it added (PSS
+  of the main process and the workers, MiB); and N = 16 in one process with T physics threads
+  (``num_workers=1``);
 - ``pinned subproc 2``: train.py's former default, 2 pinned worker processes.
 
 Each measurement runs in a fresh process (spawned), so memory and caches start alike. Every env
@@ -35,12 +37,14 @@ UNBOUNDED = {"max_episode_steps": 10**9}
 WARMUP = 50
 
 
-def _rss_mib() -> float:
-    with open("/proc/self/statm") as fh:
-        pages = int(fh.read().split()[1])
-    import os
-
-    return pages * os.sysconf("SC_PAGE_SIZE") / 2**20
+def _pss_mib(pid: int | str = "self") -> float:
+    """Proportional set size of a process (MiB): its own pages plus its share of the pages it
+    shares (forked workers share the parent's until they write them)."""
+    with open(f"/proc/{pid}/smaps_rollup") as fh:
+        for line in fh:
+            if line.startswith("Pss:"):
+                return int(line.split()[1]) / 1024
+    return float("nan")
 
 
 def _single(steps: int) -> dict:
@@ -95,16 +99,17 @@ def _raw(steps: int, threads: int) -> dict:
     return {"steps_per_s": 16 * reps / (time.perf_counter() - tic), "n_sub": n_sub}
 
 
-def _vector(steps: int, n: int, threads: int) -> dict:
+def _vector(steps: int, n: int, workers: int, threads: int) -> dict:
     import gymnasium as gym
 
     import lipgym  # noqa: F401
 
-    before = _rss_mib()
+    before = _pss_mib()
     venv = gym.make_vec(
         ENV_ID,
         num_envs=n,
         vectorization_mode="vector_entry_point",
+        num_workers=workers,
         num_threads=threads,
         **UNBOUNDED,
     )
@@ -112,7 +117,8 @@ def _vector(steps: int, n: int, threads: int) -> dict:
     venv.reset(seed=0)
     for _ in range(WARMUP):
         venv.step(zero)
-    mem = _rss_mib() - before
+    procs = getattr(venv, "_procs", [])
+    mem = _pss_mib() + sum(_pss_mib(p.pid) for p in procs) - before
     reps = max(steps // n, 20)
     tic = time.perf_counter()
     for _ in range(reps):
@@ -159,14 +165,22 @@ def _in_fresh_process(fn, *args) -> dict:
 
 def bench(sizes: list[int], steps: int, rounds: int, threads: int) -> dict:
     """Every row once per round in a fresh process, rounds interleaved; medians and ratios."""
-    names = ["single", "raw1", f"raw{threads}", *[f"vector{n}" for n in sizes], "pinned"]
+    names = [
+        "single",
+        "raw1",
+        f"raw{threads}",
+        *[f"vector{n}" for n in sizes],
+        "inproc16",
+        "pinned",
+    ]
     runs: dict[str, list[dict]] = {k: [] for k in names}
     for r in range(rounds):
         runs["single"].append(_in_fresh_process(_single, steps))
         runs["raw1"].append(_in_fresh_process(_raw, steps, 1))
         runs[f"raw{threads}"].append(_in_fresh_process(_raw, steps, threads))
         for n in sizes:
-            runs[f"vector{n}"].append(_in_fresh_process(_vector, max(steps, 4 * n), n, threads))
+            runs[f"vector{n}"].append(_in_fresh_process(_vector, max(steps, 4 * n), n, threads, 1))
+        runs["inproc16"].append(_in_fresh_process(_vector, steps, 16, 1, threads))
         runs["pinned"].append(_in_fresh_process(_pinned, steps))
         line = ", ".join(f"{k} {v[-1]['steps_per_s']:.0f}" for k, v in runs.items())
         print(f"round {r + 1}/{rounds}: {line}", flush=True)
@@ -186,7 +200,7 @@ def bench(sizes: list[int], steps: int, rounds: int, threads: int) -> dict:
         target = ""
         if n == 16:
             target = "must >= 2000"
-        rows.append((f"vector env N={n} ({threads} physics threads)", v, target))
+        rows.append((f"vector env N={n} ({threads} worker processes)", v, target))
         rows.append(
             (
                 f"  / raw {threads} threads",
@@ -194,7 +208,10 @@ def bench(sizes: list[int], steps: int, rounds: int, threads: int) -> dict:
                 "must >= 0.5, target >= 0.75" if n == 16 else "",
             )
         )
-        rows.append(("  memory added (MiB)", mem[n], ""))
+        rows.append(("  memory added (MiB, PSS of all its processes)", mem[n], ""))
+    rows.append(
+        (f"vector env N=16 in one process ({threads} physics threads)", med["inproc16"], "")
+    )
     print(f"\n{'median of ' + str(rounds) + ' rounds, env steps/s':<56}{'value':>10}")
     for name, value, target in rows:
         print(f"{name:<56}{value:>10.2f}  {target}")
@@ -213,7 +230,9 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--sizes", default="1,4,16,64", help="numbers of robots N, comma separated")
     p.add_argument("--steps", type=int, default=400, help="env steps per measurement (at least)")
     p.add_argument("--rounds", type=int, default=3)
-    p.add_argument("--threads", type=int, default=2, help="physics threads")
+    p.add_argument(
+        "--threads", type=int, default=2, help="worker processes, and threads of the raw bound"
+    )
     p.add_argument("--json", help="write the rows and the rounds here")
     args = p.parse_args(argv)
     sizes = [int(x) for x in args.sizes.split(",")]
