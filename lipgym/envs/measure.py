@@ -68,42 +68,56 @@ def observe_batch(envs, refs, contacts, com, vel, last_actions=None) -> NDArray[
         preview[i] = (zx(t + 0.2), zy(t + 0.2), zx(t + 0.4), zy(t + 0.4))
         pelvis[i] = e.data.xpos[pid, :2]
     yaw = np.array([ref.pelvis_yaw for ref in refs])
-    c, s = np.cos(yaw), np.sin(yaw)
-
-    def h(x: NDArray, y: NDArray) -> tuple[NDArray, NDArray]:  # world → heading frame
-        return c * x + s * y, -s * x + c * y
-
     om = e0.controller.planner.config.omega
     com_ref = np.array([ref.com_pos for ref in refs])
     vel_ref = np.array([ref.com_vel for ref in refs])
     dcm_ref = np.array([ref.dcm for ref in refs])
     zmp_ref = np.array([ref.zmp for ref in refs])
     nxt = np.array([ref.next_footsteps for ref in refs])
-    cx, cy, vx, vy = com[:, 0], com[:, 1], vel[:, 0], vel[:, 1]
-    zx, zy = zmp_ref[:, 0], zmp_ref[:, 1]
     mzmp = np.array([contact.zmp for contact in contacts])
-    mx, my = mzmp[:, 0], mzmp[:, 1]
-    seen = np.isfinite(mx) & np.isfinite(my)
-    ex, ey = h(mx - zx, my - zy)
-    cmd = [(e.command.vx, e.command.vy, e.command.yaw_rate) for e in envs]
-    tail = [
-        np.sin(phase),
-        np.cos(phase),
-        *np.array([ref.contact for ref in refs], dtype=float).T,
-        *np.array(cmd).T,
-        *h(cx - com_ref[:, 0], cy - com_ref[:, 1]),
-        *h(vx - vel_ref[:, 0], vy - vel_ref[:, 1]),
-        *h(cx + vx / om - dcm_ref[:, 0], cy + vy / om - dcm_ref[:, 1]),
-        *h(zx - cx, zy - cy),
-        *h(preview[:, 0] - cx, preview[:, 1] - cy),
-        *h(preview[:, 2] - cx, preview[:, 3] - cy),
-    ]
-    for j in (0, 1):
-        fx, fy, fyaw = nxt[:, j, 0], nxt[:, j, 1], nxt[:, j, 2]
-        tail += h(fx - pelvis[:, 0], fy - pelvis[:, 1])
-        tail.append((fyaw - yaw + math.pi) % _TAU - math.pi)
-    tail += [np.where(seen, ex, 0.0), np.where(seen, ey, 0.0)]
-    obs[:, sl["phase"].start :] = np.stack(tail, axis=1)
+    cx, cy = com[:, :1], com[:, 1:2]
+    # the planar vectors the observation holds in the heading frame, (K, 9) per axis: CoM,
+    # CoM velocity and DCM errors, ZMP now, +0.2 s, +0.4 s from the CoM, the next two
+    # footsteps from the pelvis, the measured ZMP error
+    xs = np.concatenate(
+        [
+            com[:, :1] - com_ref[:, :1],
+            vel[:, :1] - vel_ref[:, :1],
+            cx + vel[:, :1] / om - dcm_ref[:, :1],
+            zmp_ref[:, :1] - cx,
+            preview[:, 0:1] - cx,
+            preview[:, 2:3] - cx,
+            nxt[:, :, 0] - pelvis[:, :1],
+            mzmp[:, :1] - zmp_ref[:, :1],
+        ],
+        axis=1,
+    )
+    ys = np.concatenate(
+        [
+            com[:, 1:2] - com_ref[:, 1:],
+            vel[:, 1:2] - vel_ref[:, 1:],
+            cy + vel[:, 1:2] / om - dcm_ref[:, 1:],
+            zmp_ref[:, 1:] - cy,
+            preview[:, 1:2] - cy,
+            preview[:, 3:4] - cy,
+            nxt[:, :, 1] - pelvis[:, 1:],
+            mzmp[:, 1:] - zmp_ref[:, 1:],
+        ],
+        axis=1,
+    )
+    c, s = np.cos(yaw)[:, None], np.sin(yaw)[:, None]
+    hx, hy = c * xs + s * ys, -s * xs + c * ys  # world → heading frame
+    seen = np.isfinite(mzmp).all(axis=1)
+    hx[:, 8] = np.where(seen, hx[:, 8], 0.0)
+    hy[:, 8] = np.where(seen, hy[:, 8], 0.0)
+    tail = obs[:, sl["phase"].start :]
+    tail[:, 0], tail[:, 1] = np.sin(phase), np.cos(phase)
+    tail[:, 2:4] = [ref.contact for ref in refs]
+    tail[:, 4:7] = [(e.command.vx, e.command.vy, e.command.yaw_rate) for e in envs]
+    tail[:, 7:19:2], tail[:, 8:19:2] = hx[:, :6], hy[:, :6]
+    tail[:, 19:25:3], tail[:, 20:25:3] = hx[:, 6:8], hy[:, 6:8]
+    tail[:, 21:25:3] = (nxt[:, :, 2] - yaw[:, None] + math.pi) % _TAU - math.pi
+    tail[:, 25], tail[:, 26] = hx[:, 8], hy[:, 8]
     if e0.config.obs_noise > 0:
         for i, e in enumerate(envs):
             obs[i] += e._noise_std * e._noise_rng.standard_normal(obs.shape[1])
