@@ -9,9 +9,9 @@ the same with ``action="hybrid"`` and exploring actions (N(0, 0.14): the footste
 and the plan is rebuilt, every step); the raw physics bound (the same model's ``mj_step`` ×
 substeps per env step, while walking); Gymnasium's ``Humanoid-v5``; two independent processes
 at once (what the vCPUs scale to, no IPC); SB3's ``SubprocVecEnv`` of 2 and
-``agents.training.vec_env.PinnedSubprocVecEnv`` of 2 (the one ``train.py`` uses: pinned workers that
-poll before they sleep), totals and ratios to one process. Every env walks without resets (one
-long episode), the vec envs included. The rounds are interleaved, so a slow spell of the
+``agents.training.vec_env.PinnedSubprocVecEnv`` of 2 (``train.py --vec-env subproc``: pinned
+workers that poll before they sleep), totals and ratios to one process. Every env walks without
+resets (one long episode), the vec envs included. The rounds are interleaved, so a slow spell of the
 machine hits every row alike; the table shows medians.
 
 Each seed resets the environment (``reset(seed=s)``: the command is drawn from the config's
@@ -221,7 +221,7 @@ def speed(steps: int = 2000, rounds: int = 3) -> dict:
         ("  independent / 1 process (vCPU scaling)", med["independent"] / one, ""),
         ("SB3 SubprocVecEnv of 2, total", med["sb3"], ""),
         ("  SB3 SubprocVecEnv / 1 process", med["sb3"] / one, ""),
-        ("PinnedSubprocVecEnv of 2 (train.py's), total", med["pinned"], ""),
+        ("PinnedSubprocVecEnv of 2, total", med["pinned"], ""),
         ("  2 workers / 1 process", med["pinned"] / one, "must >= 1.7"),
     ]
     print(f"\n{'median of ' + str(rounds) + ' rounds, env steps/s':<52}{'value':>10}")

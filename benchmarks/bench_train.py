@@ -26,7 +26,7 @@ SETUPS = (
     ("DummyVecEnv of 4 (one process)", "dummy", 4, {}),
     ("SB3 SubprocVecEnv of 2", "sb3", 2, {}),
     ("PinnedSubprocVecEnv of 2, workers block", "pinned", 2, {"spin_s": 0.0}),
-    ("PinnedSubprocVecEnv of 2 (train.py default)", "pinned", 2, {}),
+    ("PinnedSubprocVecEnv of 2, polling workers", "pinned", 2, {}),
     ("PinnedSubprocVecEnv of 4", "pinned", 4, {}),
     ("batched vector env of 4, 2 workers", "batched", 4, {"num_workers": 2}),
     ("batched vector env of 16, 2 workers (train.py default)", "batched", 16, {"num_workers": 2}),

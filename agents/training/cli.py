@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
-import os
 import signal
 import sys
 import time
@@ -67,6 +66,10 @@ from agents.versions import versions
 from lipgym.control import preset_name
 from lipgym.envs import make_config
 from lipgym.errors import CheckpointError
+
+#: envs of a run unless --n-envs says otherwise: a batch of 16 robots on the batched vector env
+#: trains 2× the env steps/s of 4 pinned subprocess envs on 2 CPUs (benchmarks/bench_train.py)
+DEFAULT_N_ENVS = 16
 
 __all__ = ["DEFAULT_ENV", "build_parser", "main", "run"]
 
@@ -141,7 +144,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="default: the YAML's",
     )
     p.add_argument(
-        "--n-envs", type=bounded_int(1, 256, "envs"), default=os.cpu_count() or 1, help="1-256"
+        "--n-envs",
+        type=bounded_int(1, 256, "envs"),
+        default=DEFAULT_N_ENVS,
+        help=f"1-256 (default {DEFAULT_N_ENVS}: the batched env's throughput grows with the "
+        "number of robots; docs/benchmarks.md)",
     )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--run-dir", default=None, help="default runs/<algo>-<env>-<time>")
