@@ -38,7 +38,39 @@ from lipgym.envs.measure import observe_batch, reward_batch
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.robots import G1, LoadedRobot, load_model
 
-__all__ = ["ContactRow", "G1WalkVectorEnv", "make_vector_env"]
+__all__ = ["ContactRow", "G1WalkVectorEnv", "check_actions", "make_vector_env", "robot_seeds"]
+
+
+def robot_seeds(seed: int | list[int | None] | None, n: int) -> list[int | None]:
+    """The seed of each of ``n`` robots: ``seed + i`` for an int, a list of ``n`` as given, or
+    ``None`` each."""
+    if seed is None:
+        return [None] * n
+    if isinstance(seed, int | np.integer):
+        return [int(seed) + i for i in range(n)]
+    seeds = list(seed)
+    if len(seeds) != n:
+        raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
+    return seeds
+
+
+def check_actions(actions: NDArray, n: int, size: int) -> NDArray[np.float64]:
+    """``actions`` as an (n, size) float64 array; a ValueError naming the first robot whose
+    action is NaN or infinite (nothing is applied), or the shape."""
+    a = np.asarray(actions, dtype=np.float64)
+    shape = (n, size)
+    if a.shape != shape and a.size == n * size:
+        a = a.reshape(shape)
+    if a.shape != shape:
+        raise ValueError(f"actions must have shape {shape}, got {np.shape(actions)}")
+    finite = np.isfinite(a).all(axis=1)
+    if not finite.all():
+        bad = np.flatnonzero(~finite).tolist()
+        raise ValueError(
+            f"actions must be finite: robot {bad[0]} (of robots {bad}) has NaN or inf; "
+            "nothing was applied"
+        )
+    return a
 
 
 def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any) -> VectorEnv:
@@ -238,14 +270,7 @@ class G1WalkVectorEnv(VectorEnv):
         for every robot or an (N, 3) array of them.
         """
         n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, int | np.integer):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
+        seeds = robot_seeds(seed, n)
         options = dict(options or {})
         mask = options.pop("reset_mask", None)
         if mask is None:
@@ -282,22 +307,6 @@ class G1WalkVectorEnv(VectorEnv):
         return c
 
     # ------------------------------------------------------------------ step
-    def _check_actions(self, actions: NDArray) -> NDArray[np.float64]:
-        a = np.asarray(actions, dtype=np.float64)
-        shape = (self.num_envs, self.action_size)
-        if a.shape != shape:
-            a = a.reshape(shape) if a.size == self.num_envs * self.action_size else a
-        if a.shape != shape:
-            raise ValueError(f"actions must have shape {shape}, got {np.shape(actions)}")
-        finite = np.isfinite(a).all(axis=1)
-        if not finite.all():
-            bad = np.flatnonzero(~finite).tolist()
-            raise ValueError(
-                f"actions must be finite: robot {bad[0]} (of robots {bad}) has NaN or inf; "
-                "nothing was applied"
-            )
-        return a
-
     def _control(self, g: int, active: NDArray[np.bool_]) -> None:
         """A controller tick of group ``g``'s robots that are stepping and still stable."""
         envs, chunk = self.envs, self._chunks[g]
@@ -372,7 +381,7 @@ class G1WalkVectorEnv(VectorEnv):
         """Step every robot with its row of ``actions`` (N, action_size)."""
         if not self._started:
             raise RuntimeError("call reset() before step()")
-        a = self._check_actions(actions)
+        a = check_actions(actions, self.num_envs, self.action_size)
         n = self.num_envs
         resetting = (
             self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None

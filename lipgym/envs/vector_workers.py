@@ -27,6 +27,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
+from lipgym.envs.vector_env import check_actions, robot_seeds
+
 __all__ = ["G1WalkWorkersVectorEnv", "merge_infos"]
 
 
@@ -199,14 +201,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """As :meth:`G1WalkVectorEnv.reset`: an int ``seed`` gives robot i ``seed + i``."""
         n = self.num_envs
-        if seed is None:
-            seeds: list[int | None] = [None] * n
-        elif isinstance(seed, int | np.integer):
-            seeds = [int(seed) + i for i in range(n)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != n:
-                raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
+        seeds = robot_seeds(seed, n)
         options = dict(options or {})
         per_robot = {}
         for key in ("reset_mask", "command"):
@@ -232,19 +227,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
         NDArray[np.float32], NDArray[np.float64], NDArray[np.bool_], NDArray[np.bool_], dict
     ]:
         """As :meth:`G1WalkVectorEnv.step`; every action is checked before any robot steps."""
-        a = np.asarray(actions, dtype=np.float64)
-        shape = (self.num_envs, self.action_size)
-        if a.shape != shape and a.size == self.num_envs * self.action_size:
-            a = a.reshape(shape)
-        if a.shape != shape:
-            raise ValueError(f"actions must have shape {shape}, got {np.shape(actions)}")
-        finite = np.isfinite(a).all(axis=1)
-        if not finite.all():
-            bad = np.flatnonzero(~finite).tolist()
-            raise ValueError(
-                f"actions must be finite: robot {bad[0]} (of robots {bad}) has NaN or inf; "
-                "nothing was applied"
-            )
+        a = check_actions(actions, self.num_envs, self.action_size)
         parts = self._send("step", self._split(a))
         obs = np.concatenate([p[0] for p in parts])
         rewards = np.concatenate([p[1] for p in parts])
