@@ -80,6 +80,16 @@ class PushSchedule:
         return push.force
 
 
+    def forces(
+        self, times: list[float], dt: float, heading: float, rng: np.random.Generator
+    ) -> list[tuple[float, float]]:
+        """:meth:`force_at` for physics steps starting at each of ``times`` (s, increasing),
+        as ``(fx, fy)`` tuples (N, world); no call per step while no push is on or due."""
+        if self.current is None and times[-1] < self.next_time:
+            return [(0.0, 0.0)] * len(times)
+        return [tuple(self.force_at(t, dt, heading, rng).tolist()) for t in times]
+
+
 def subtree_masses(model: mujoco.MjModel) -> NDArray[np.float64]:
     """``body_subtreemass`` recomputed from ``body_mass`` (what ``mj_setConst`` would give).
 

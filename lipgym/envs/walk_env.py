@@ -281,11 +281,11 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         # the push schedule sees each substep's start time as the simulation will have it
         # (MuJoCo advances data.time by one timestep per mj_step)
         dt, t0, t = self.model.opt.timestep, ctl.t0, float(data.time)
-        forces = []
+        times = []
         for _ in range(ctl.substeps):
-            forces.append(tuple(self.pushes.force_at(t - t0, dt, heading, self.np_random)))
+            times.append(t - t0)
             t += dt
-        self._forces = forces
+        self._forces = self.pushes.forces(times, dt, heading, self.np_random)
 
     def _physics_tick(self) -> None:
         """The tick's physics substeps with their push forces (runs of equal forces in one
