@@ -223,3 +223,13 @@ def test_worker_processes_make_the_same_transitions(robot):
         ours.step(bad)
     ours.close()
     ref.close()
+
+
+def test_a_dead_worker_is_reported(robot):
+    venv = _vec(robot, 2, num_workers=2)
+    venv.reset(seed=0)
+    venv._procs[1].kill()
+    venv._procs[1].join()
+    with pytest.raises(RuntimeError, match=r"worker 1 \(robots 1–1\) exited"):
+        venv.step(np.zeros((2, 12)))
+    venv.close()

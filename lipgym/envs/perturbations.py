@@ -79,7 +79,6 @@ class PushSchedule:
             self.current = None
         return push.force
 
-
     def forces(
         self, times: list[float], dt: float, heading: float, rng: np.random.Generator
     ) -> list[tuple[float, float]]:

@@ -176,8 +176,11 @@ class G1WalkWorkersVectorEnv(VectorEnv):
 
     def _gather(self) -> list[Any]:
         out, error = [], None
-        for conn in self._conns:
-            status, value = conn.recv()
+        for k, conn in enumerate(self._conns):
+            try:
+                status, value = conn.recv()
+            except (EOFError, ConnectionResetError):
+                status, value = "error", self._died(k)
             if status == "error":
                 error = error or value
             out.append(value)
@@ -185,9 +188,17 @@ class G1WalkWorkersVectorEnv(VectorEnv):
             raise RuntimeError(f"a vector env worker failed:\n{error}")
         return out
 
+    def _died(self, k: int) -> str:
+        """What to say of worker ``k`` whose pipe broke."""
+        first, last = self._starts[k], self._starts[k] + self._sizes[k] - 1
+        return f"worker {k} (robots {first}–{last}) exited (code {self._procs[k].exitcode})"
+
     def _send(self, cmd: str, args: list[Any]) -> list[Any]:
-        for conn, arg in zip(self._conns, args, strict=True):
-            conn.send((cmd, arg))
+        for k, (conn, arg) in enumerate(zip(self._conns, args, strict=True)):
+            try:
+                conn.send((cmd, arg))
+            except (BrokenPipeError, ConnectionResetError):
+                raise RuntimeError(f"a vector env worker failed:\n{self._died(k)}") from None
         return self._gather()
 
     def _split(self, x: NDArray) -> list[NDArray]:
