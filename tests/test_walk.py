@@ -119,3 +119,39 @@ def test_cli_video(tmp_path, monkeypatch):
     main(["--speed", "0.2", "--duration", "0.5", "--stand", "0.0", "--video", str(mp4)])
     data = mp4.read_bytes()
     assert len(data) > 1000 and data[4:8] == b"ftyp"  # an mp4 container
+
+
+def test_ik_every_extrapolates_the_joint_targets_between_solves(robot):
+    """``ik_every = 2``: every other tick reuses the last IK solution, its joint targets moved
+    on by the IK velocities over the elapsed time; a batch of robots refuses it."""
+    from lipgym.control import ControllerConfig
+    from lipgym.control.batch_controller import BatchAnalyticalController
+    from lipgym.errors import ConfigError
+
+    model = robot.model
+    data = mujoco.MjData(model)
+    reset_to_crouch(model, data, robot)
+    data.ctrl[:] = robot.crouch_ctrl
+    for _ in range(150):
+        mujoco.mj_step(model, data)
+    ctl = AnalyticalController(robot, ControllerConfig(ik_every=2))
+    ctl.reset(data, Command(0.2))
+    outs = []
+    for _ in range(7):
+        outs.append(ctl.step(data))
+        data.ctrl[:] = outs[-1].ctrl
+        for _ in range(ctl.substeps):
+            mujoco.mj_step(model, data)
+    for k in (0, 2, 4):
+        # no solve on the tick after a solve: the same solution is reported
+        np.testing.assert_array_equal(outs[k + 1].ik.qpos, outs[k].ik.qpos)
+        assert not np.array_equal(outs[k + 2].ik.qpos, outs[k].ik.qpos)
+        q = outs[k].ik.leg_qpos
+        stab = outs[k + 1].stab
+        q_next = outs[k + 1].q_des.copy()
+        q_next[[4, 5, 10, 11]] -= stab.ankle_offsets.ravel()
+        q_next[[0, 1, 6, 7]] -= stab.hip_offsets.ravel()
+        assert not np.allclose(q_next, q)  # moved on by q̇ dt
+        assert np.all(np.isfinite(outs[k + 1].ctrl))
+    with pytest.raises(ConfigError, match="ik_every"):
+        BatchAnalyticalController(robot, ControllerConfig(ik_every=2), 2)

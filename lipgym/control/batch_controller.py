@@ -46,7 +46,12 @@ from lipgym.robots import LoadedRobot
 if TYPE_CHECKING:
     from lipgym.control.controller import ControllerConfig
 
-__all__ = ["BatchAnalyticalController", "BatchControlOutput", "stack_references"]
+__all__ = [
+    "BatchAnalyticalController",
+    "BatchControlOutput",
+    "pelvis_tilt_batch",
+    "stack_references",
+]
 
 _F64 = NDArray[np.float64]
 
@@ -74,7 +79,8 @@ class BatchControlOutput:
         refs: the N plan references (``None`` for a robot never stepped).
         ref: :func:`stack_references` of ``refs``.
         stab: the stabilizer's corrections.
-        ik: the whole-body IK solutions of this tick (``None`` on a tick that extrapolated).
+        ik: the whole-body IK solutions of this tick (the last solve's on a tick that
+            extrapolated, ``ik_every`` > 1).
         com, com_vel: (N, 3) measured CoM (m) and its velocity (m/s).
         contacts: the measured contacts.
         tick_time: wall time of the tick (s).
@@ -90,6 +96,20 @@ class BatchControlOutput:
     com_vel: _F64
     contacts: BatchContactMeasurement
     tick_time: float
+
+
+def pelvis_tilt_batch(datas: Sequence[mujoco.MjData], qadr: int, dadr: int) -> tuple[_F64, _F64]:
+    """Pelvis (roll, pitch) (rad) w.r.t. gravity in the pelvis frame, (K, 2), and their rates
+    (rad/s, the body-frame angular velocity x, y), (K, 2), of K simulations (``qadr``, ``dadr``:
+    the free joint's qpos and dof addresses)."""
+    quat = np.array([d.qpos[qadr + 3 : qadr + 7] for d in datas])
+    w, x, y, z = quat.T
+    # third row of the rotation matrix: world z expressed in the pelvis frame
+    gx = 2 * (x * z - w * y)
+    gy = 2 * (y * z + w * x)
+    gz = 1 - 2 * (x * x + y * y)
+    tilt = np.stack([np.arctan2(gy, gz), np.arctan2(-gx, gz)], axis=1)
+    return tilt, np.array([d.qvel[dadr + 3 : dadr + 5] for d in datas])
 
 
 def _rot_z(yaw: _F64) -> _F64:
@@ -142,7 +162,9 @@ class BatchAnalyticalController:
         self.t0 = np.zeros(n)
         self._com_height = np.zeros(n)
         self._was_contact = np.ones((n, 2), dtype=bool)
-        self._tick = np.full(n, -1)
+        self._tick = -1  # ticks since the last reset (ik_every > 1 means one robot)
+        self._ik_cache: tuple | None = None  # (ik, q, q̇, τ, t (N,)) of the last IK solve
+        self._times = np.zeros(n)
         self._refs: list[GaitReference | None] = [None] * n
         # the measurement of observe(), reused by the next step() at the same instant
         self._cache: list[tuple | None] = [None] * n
@@ -188,7 +210,8 @@ class BatchAnalyticalController:
         self.recoveries[i].reset()
         self._cache[i] = None
         self._observed = None
-        self._tick[i] = -1
+        self._tick = -1
+        self._ik_cache = None
         qpos = np.array([d.qpos for d in self.ik.datas])
         qpos[i] = data.qpos
         self.ik.reset(qpos, mask)
@@ -254,7 +277,7 @@ class BatchAnalyticalController:
         n, cfg = self.n, self.config
         rows = list(range(n)) if active is None else np.flatnonzero(active).tolist()
         full = len(rows) == n
-        times = {}
+        times = self._times
         for i in rows:
             times[i] = t = float(datas[i].time) - float(self.t0[i])
             self.planners[i].update(t)  # type: ignore[union-attr]
@@ -291,7 +314,7 @@ class BatchAnalyticalController:
         refs = self._refs
         step_adjust, recovery = cfg.step_adjust.enabled, cfg.recovery.enabled
         for i in rows:
-            planner, t = self.planners[i], times[i]
+            planner, t = self.planners[i], float(times[i])
             cache, self._cache[i] = self._cache[i], None
             if cache is not None and cache[0] == float(datas[i].time) and cache[1] is planner.plan:
                 ref = cache[2]
@@ -309,20 +332,12 @@ class BatchAnalyticalController:
                 ref = planner.reference(t)  # type: ignore[union-attr]
             refs[i] = ref
         r = stack_references(refs)  # type: ignore[arg-type]
-        return self._tick_arrays(datas, rows, times, r, contacts, com, com_vel, zmp_offsets, tic)
+        return self._tick_arrays(datas, r, contacts, com, com_vel, zmp_offsets, tic)
 
-    def _tick_arrays(self, datas, rows, times, r, contacts, com, com_vel, zmp_offsets, tic):
+    def _tick_arrays(self, datas, r, contacts, com, com_vel, zmp_offsets, tic):
         """The batched part of :meth:`step` on every robot's row."""
         n, cfg = self.n, self.config
-        # pelvis (roll, pitch) w.r.t. gravity in the pelvis frame and their rates
-        qa, da = self._qadr, self._dadr
-        quat = np.array([d.qpos[qa + 3 : qa + 7] for d in datas])
-        w, x, y, z = quat.T
-        gx = 2 * (x * z - w * y)
-        gy = 2 * (y * z + w * x)
-        gz = 1 - 2 * (x * x + y * y)
-        tilt = np.stack([np.arctan2(gy, gz), np.arctan2(-gx, gz)], axis=1)
-        tilt_rate = np.array([d.qvel[da + 3 : da + 5] for d in datas])
+        tilt, tilt_rate = pelvis_tilt_batch(datas, self._qadr, self._dadr)
         zmp_ref = r["zmp"] if zmp_offsets is None else r["zmp"] + zmp_offsets
         stab = self.stabilizer.step(
             omega=cfg.gait.omega,
@@ -341,10 +356,15 @@ class BatchAnalyticalController:
             pelvis_tilt_rate=tilt_rate,
         )
         self._tick += 1
-        yaw_error = None
-        if cfg.stance_yaw_feedback > 0.0:
-            yaw_error = self._stance_yaw_error(datas, rows, r, contacts)
-        ik, q_ik, qd, tau = self._whole_body(r, stab, yaw_error)
+        if self._ik_cache is None or self._tick % cfg.ik_every == 0:
+            yaw_error = None
+            if cfg.stance_yaw_feedback > 0.0:
+                yaw_error = self._stance_yaw_error(datas, r, contacts)
+            ik, q_ik, qd, tau = self._whole_body(r, stab, yaw_error)
+            self._ik_cache = (ik, q_ik, qd, tau, self._times.copy())
+        else:  # between IK solves: extrapolate the joint targets with the IK velocities
+            ik, q_ik, qd, tau, t_ik = self._ik_cache
+            q_ik = q_ik + qd * (self._times - t_ik)[:, None]
         q_des = q_ik.copy()
         q_des[:, self._ankle_cols] += stab.ankle_offsets.reshape(n, 4)
         q_des[:, self._hip_cols] += stab.hip_offsets.reshape(n, 4)
@@ -364,7 +384,7 @@ class BatchAnalyticalController:
             tick_time=time.perf_counter() - tic,
         )
 
-    def _stance_yaw_error(self, datas, rows, r, contacts) -> _F64:
+    def _stance_yaw_error(self, datas, r, contacts) -> _F64:
         """(N, 2) ``stance_yaw_feedback`` × (measured − planned) yaw (rad, wrapped) of each foot
         planned in contact and loaded (above the stabilizer's ``foot_damping_min_load``); 0 for
         the others."""

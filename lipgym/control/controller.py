@@ -27,7 +27,11 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.control.batch_controller import BatchAnalyticalController, stack_references
+from lipgym.control.batch_controller import (
+    BatchAnalyticalController,
+    pelvis_tilt_batch,
+    stack_references,
+)
 from lipgym.control.ik import IKConfig, IKResult
 from lipgym.control.recovery import RecoveryConfig, RecoveryStepper
 from lipgym.control.sensors import BatchContactMeasurement, ContactMeasurement
@@ -100,16 +104,10 @@ class ControlOutput:
 
 
 def pelvis_tilt(data: mujoco.MjData, qadr: int, dadr: int) -> tuple[NDArray, NDArray]:
-    """Pelvis (roll, pitch) (rad) w.r.t. gravity in the pelvis frame, and their rates (rad/s)."""
-    q = data.qpos[qadr + 3 : qadr + 7]
-    w, x, y, z = q.tolist()
-    # third row of the rotation matrix: world z expressed in the pelvis frame
-    gx = 2 * (x * z - w * y)
-    gy = 2 * (y * z + w * x)
-    gz = 1 - 2 * (x * x + y * y)
-    tilt = np.array([math.atan2(gy, gz), math.atan2(-gx, gz)])
-    rate = np.array(data.qvel[dadr + 3 : dadr + 5])  # body-frame angular velocity x, y
-    return tilt, rate
+    """Pelvis (roll, pitch) (rad) w.r.t. gravity in the pelvis frame, and their rates (rad/s):
+    :func:`~lipgym.control.batch_controller.pelvis_tilt_batch` of one."""
+    tilt, rate = pelvis_tilt_batch([data], qadr, dadr)
+    return tilt[0], rate[0]
 
 
 class AnalyticalController:
@@ -201,7 +199,7 @@ class AnalyticalController:
         self._alone()
         r = stack_references([ref])
         fz = SimpleNamespace(fz=np.asarray(contacts.fz)[None])
-        return self.batch._stance_yaw_error([data], [0], r, fz)[0]
+        return self.batch._stance_yaw_error([data], r, fz)[0]
 
     def observe(
         self, data: mujoco.MjData

@@ -19,6 +19,7 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.control.batch_controller import pelvis_tilt_batch
 from lipgym.envs.reward import TERMS, reward_terms
 
 __all__ = ["WalkMeasurements", "observe_batch", "reward_batch"]
@@ -200,13 +201,7 @@ def reward_batch(envs, refs, contacts, com3, vel3, actions, prev_actions):
         c = e.command
         cmd[i] = (c.vx, c.vy, c.yaw_rate)
         vel_err[i] = math.hypot(v[0] - c.vx, v[1] - c.vy, yaw_rate - c.yaw_rate)
-    qa = e0._qadr
-    quat = np.array([e.data.qpos[qa + 3 : qa + 7] for e in envs])
-    w, x, y, z = quat.T
-    gx = 2 * (x * z - w * y)
-    gy = 2 * (y * z + w * x)
-    gz = 1 - 2 * (x * x + y * y)
-    tilt = np.stack([np.arctan2(gy, gz), np.arctan2(-gx, gz)], axis=1)
+    tilt, _ = pelvis_tilt_batch([e.data for e in envs], e0._qadr, e0._dadr)
     zm = np.array([c.zmp for c in contacts])
     zmp_ref = np.array([ref.zmp for ref in refs])
     seen = np.isfinite(zm).all(axis=1)

@@ -2,14 +2,14 @@
 N walking robots stepped in one process.
 
 :class:`G1WalkVectorEnv` holds N :class:`~lipgym.envs.walk_env.G1WalkEnv` (sharing one loaded
-robot) and steps them in the env's own phases (``_start_step``, per controller tick
-``_control_tick`` then ``_physics_tick``, then ``_finish_step``): the control law, observation
-and reward of every robot are the single env's code, so robot ``i`` of
-``reset(seed=s)`` makes exactly the transitions of a single env reset with seed ``s + i``
-(bit for bit, tested), and the physics substeps of all robots run in a pool of threads
-(``mj_step`` releases the GIL), pipelined: the robots are split into one group per thread, and
-a group's controller tick runs while the other groups' physics does. Every action is checked
-before any robot is stepped: a NaN or infinite action raises a ``ValueError`` naming the robot.
+robot) whose controllers are the robots of one
+:class:`~lipgym.control.batch_controller.BatchAnalyticalController`. A step runs the envs'
+own phases (``_start_step``; per controller tick the batched controller, then each env's
+``_apply_control`` and ``_physics_tick``; then the batched :func:`observe_batch` and
+:func:`reward_batch`), so robot ``i`` of ``reset(seed=s)`` makes exactly the transitions of a
+single env reset with seed ``s + i`` (bit for bit, tested). The physics substeps run on
+``num_threads`` threads (``mj_step`` releases the GIL). Every action is checked before any
+robot is stepped: a NaN or infinite action raises a ``ValueError`` naming the robot.
 
 Autoreset follows Gymnasium's modes (``autoreset_mode``): ``"NextStep"`` (the default, as
 ``SyncVectorEnv``: the step after an episode ended resets that robot and returns its first
@@ -38,7 +38,14 @@ from lipgym.envs.measure import observe_batch, reward_batch
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.robots import G1, LoadedRobot, load_model
 
-__all__ = ["ContactRow", "G1WalkVectorEnv", "check_actions", "make_vector_env", "robot_seeds"]
+__all__ = [
+    "ContactRow",
+    "G1WalkVectorEnv",
+    "check_actions",
+    "make_vector_env",
+    "robot_seeds",
+    "usable_cpus",
+]
 
 
 def robot_seeds(seed: int | list[int | None] | None, n: int) -> list[int | None]:
@@ -79,7 +86,7 @@ def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any
     or in this process (:class:`G1WalkVectorEnv`) with one worker or one robot. ``kwargs``: the
     vector env's arguments."""
     if num_workers is None:
-        num_workers = _threads(None, 1 << 30)
+        num_workers = usable_cpus()
     if not (isinstance(num_workers, int) and num_workers >= 1):
         raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
     if min(num_workers, num_envs) <= 1:
@@ -135,19 +142,23 @@ class ContactRow:
     """One robot's row of a :class:`~lipgym.control.sensors.BatchContactMeasurement`: the
     fields the env's observation and reward read (views)."""
 
-    __slots__ = ("fz", "non_foot_contact", "sole_centre", "zmp")
+    __slots__ = ("non_foot_contact", "sole_centre", "zmp")
 
     def __init__(self, batch, row: int) -> None:
         self.zmp = batch.zmp[row]
-        self.fz = batch.fz[row]
         self.sole_centre = batch.sole_centre[row]
         self.non_foot_contact = bool(batch.non_foot_contact[row])
 
 
+def usable_cpus() -> int:
+    """The CPUs this process may run on (its affinity where the platform tells it)."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    return cpus or 1
+
+
 def _threads(num_threads: int | None, num_envs: int) -> int:
     if num_threads is None:
-        cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-        num_threads = cpus or 1
+        num_threads = usable_cpus()
     if not (isinstance(num_threads, int) and num_threads >= 1):
         raise ValueError(f"num_threads must be an int >= 1, got {num_threads!r}")
     return min(num_threads, num_envs)
@@ -181,7 +192,6 @@ class G1WalkVectorEnv(VectorEnv):
         robot: LoadedRobot | None = None,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         num_threads: int | None = None,
-        pipeline: bool = False,
         max_episode_steps: int | None = None,
         **overrides: Any,
     ) -> None:
@@ -206,34 +216,24 @@ class G1WalkVectorEnv(VectorEnv):
             shared = copy.deepcopy(self.robot.model)
         n = self.num_envs
         self.num_threads = _threads(num_threads, n)
-        self.pipeline = bool(pipeline) and self.num_threads > 1
         # the physics threads' shares of the robots
-        self._phys_chunks = [
+        self._chunks = [
             c.tolist() for c in np.array_split(np.arange(n), self.num_threads) if len(c)
         ]
-        # one batched controller per group of robots: all of them, or (pipelined) one group
-        # per physics thread
-        chunks = self._phys_chunks if self.pipeline else [list(range(n))]
-        self._chunks = chunks
-        self._batches = [
-            BatchAnalyticalController(self.robot, self.config.controller, len(c)) for c in chunks
-        ]
-        where = {i: (g, j) for g, c in enumerate(chunks) for j, i in enumerate(c)}
+        self._batch = BatchAnalyticalController(self.robot, self.config.controller, n)
         self.envs = [
             G1WalkEnv(
                 render_mode=render_mode,
                 config=self.config,
                 robot=self.robot,
                 sim_model=shared,
-                shared_controller=AnalyticalController(
-                    self.robot, batch=self._batches[where[i][0]], index=where[i][1]
-                ),
+                shared_controller=AnalyticalController(self.robot, batch=self._batch, index=i),
             )
             for i in range(n)
         ]
         nominal = self.robot.model  # what the controller measures with, as the single env's
-        self._models = [[nominal] * len(c) for c in chunks]
-        self._datas = [[self.envs[i].data for i in c] for c in chunks]
+        self._models = [nominal] * n
+        self._datas = [env.data for env in self.envs]
         first = self.envs[0]
         self.single_observation_space = first.observation_space
         self.single_action_space = first.action_space
@@ -307,64 +307,58 @@ class G1WalkVectorEnv(VectorEnv):
         return c
 
     # ------------------------------------------------------------------ step
-    def _control(self, g: int, active: NDArray[np.bool_]) -> None:
-        """A controller tick of group ``g``'s robots that are stepping and still stable."""
-        envs, chunk = self.envs, self._chunks[g]
-        act = [bool(active[i]) and not envs[i]._unstable for i in chunk]
+    def _control(self, active: NDArray[np.bool_]) -> None:
+        """A controller tick of the robots that are stepping and still stable."""
+        envs = self.envs
+        act = [bool(active[i]) and not env._unstable for i, env in enumerate(envs)]
         if not any(act):
             return
-        offsets = [envs[i]._zmp_offset for i in chunk]
+        offsets = [env._zmp_offset for env in envs]
         zmp = None
         if any(o is not None for o in offsets):
             zmp = np.array([np.zeros(2) if o is None else o for o in offsets])
-        out = self._batches[g].step(
-            self._models[g], self._datas[g], zmp, None if all(act) else np.array(act)
-        )
+        out = self._batch.step(self._models, self._datas, zmp, None if all(act) else np.array(act))
         yaw = out.ref["pelvis_yaw"].tolist()
-        for j, i in enumerate(chunk):
-            if act[j]:
-                envs[i]._apply_control(out.ctrl[j], yaw[j])
+        for i, env in enumerate(envs):
+            if act[i]:
+                env._apply_control(out.ctrl[i], yaw[i])
 
-    def _finish(self, g: int, active: NDArray[np.bool_], infos: dict[str, Any]) -> None:
-        """Observation, reward, termination and info of group ``g``'s stepping robots: the
-        stable ones measured, observed and rewarded in one batch (the single env's functions),
-        the unstable ones as the single env ends them."""
-        envs, chunk = self.envs, self._chunks[g]
-        stepping = [(j, i) for j, i in enumerate(chunk) if active[i]]
+    def _finish(self, active: NDArray[np.bool_], infos: dict[str, Any]) -> None:
+        """Observation, reward, termination and info of the stepping robots: the stable ones
+        measured, observed and rewarded in one batch (the single env's functions), the unstable
+        ones as the single env ends them."""
+        envs = self.envs
         stable = []
-        for j, i in stepping:
+        for i in np.flatnonzero(active).tolist():
             if envs[i]._is_unstable():
                 obs, r, term, trunc, info = envs[i]._finish_step()
                 self._obs[i], self._rewards[i] = obs, r
                 self._terminated[i], self._truncated[i] = term, trunc
                 infos = self._add_info(infos, info, i)
             else:
-                stable.append((j, i))
+                stable.append(i)
         if not stable:
             return
-        sub = [envs[i] for _, i in stable]
-        rows = [i for _, i in stable]
+        sub = [envs[i] for i in stable]
         actions = [e._action for e in sub]
         prevs = [e._advance() for e in sub]
-        refs, contacts, com, com_vel = self._batches[g].observe(
-            [j for j, _ in stable],
-            [self._models[g][j] for j, _ in stable],
-            [self._datas[g][j] for j, _ in stable],
+        refs, contacts, com, com_vel = self._batch.observe(
+            stable, [self._models[i] for i in stable], [self._datas[i] for i in stable]
         )
         seen = [ContactRow(contacts, row) for row in range(len(stable))]
-        self._obs[rows] = observe_batch(sub, refs, seen, com, com_vel, actions)
+        self._obs[stable] = observe_batch(sub, refs, seen, com, com_vel, actions)
         terms, reward, terminations, extra = reward_batch(
             sub, refs, seen, com, com_vel, actions, prevs
         )
         terminated = np.array([t is not None for t in terminations])
         steps = np.array([e._steps for e in sub])
-        self._rewards[rows] = reward
-        self._terminated[rows] = terminated
-        self._truncated[rows] = ~terminated & (steps >= self.config.max_episode_steps)
-        _put(infos, "reward_terms", rows, terms, self.num_envs)
-        _put(infos, "termination", rows, terminations, self.num_envs)
+        self._rewards[stable] = reward
+        self._terminated[stable] = terminated
+        self._truncated[stable] = ~terminated & (steps >= self.config.max_episode_steps)
+        _put(infos, "reward_terms", stable, terms, self.num_envs)
+        _put(infos, "termination", stable, terminations, self.num_envs)
         for key, value in extra.items():
-            _put(infos, key, rows, value, self.num_envs)
+            _put(infos, key, stable, value, self.num_envs)
 
     def _physics(self, index: list[int], active: NDArray[np.bool_]) -> None:
         """The physics substeps of the robots ``index`` that are stepping and still stable."""
@@ -391,30 +385,17 @@ class G1WalkVectorEnv(VectorEnv):
         envs = self.envs
         for i in stepping:
             envs[i]._start_step(a[i])
-        if self._pool is None:
-            for _ in range(self.n_ticks):
-                self._control(0, active)
-                self._physics(self._chunks[0], active)
-        elif not self.pipeline:  # the controllers, then the physics on every thread
-            for _ in range(self.n_ticks):
-                self._control(0, active)
-                jobs = [self._pool.submit(self._physics, c, active) for c in self._phys_chunks]
+        for _ in range(self.n_ticks):
+            self._control(active)
+            if self._pool is None:
+                self._physics(stepping, active)
+            else:
+                jobs = [self._pool.submit(self._physics, c, active) for c in self._chunks]
                 for job in jobs:
                     job.result()
-        else:  # pipelined: a group's controllers run while the other groups' physics does
-            jobs: list = [None] * len(self._chunks)
-            for _ in range(self.n_ticks):
-                for g, chunk in enumerate(self._chunks):
-                    if jobs[g] is not None:
-                        jobs[g].result()
-                    self._control(g, active)
-                    jobs[g] = self._pool.submit(self._physics, chunk, active)
-            for job in jobs:
-                job.result()
         infos: dict[str, Any] = {}
         rewards, terminated, truncated = self._rewards, self._terminated, self._truncated
-        for g in range(len(self._chunks)):
-            self._finish(g, active, infos)
+        self._finish(active, infos)
         if self.max_episode_steps is not None:  # as gym.make's TimeLimit wrapper
             steps = np.array([e._steps for e in envs])
             truncated |= active & (steps >= self.max_episode_steps)

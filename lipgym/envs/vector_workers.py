@@ -27,7 +27,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from lipgym.envs.vector_env import check_actions, robot_seeds
+from lipgym.envs.vector_env import check_actions, robot_seeds, usable_cpus
 
 __all__ = ["G1WalkWorkersVectorEnv", "merge_infos"]
 
@@ -140,7 +140,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
             raise ValueError(f"num_envs must be an int >= 1, got {num_envs!r}")
         cpus = sorted(os.sched_getaffinity(0)) if hasattr(os, "sched_setaffinity") else None
         if num_workers is None:
-            num_workers = len(cpus) if cpus else (os.cpu_count() or 1)
+            num_workers = usable_cpus()
         if not (isinstance(num_workers, int) and num_workers >= 1):
             raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
         if not 0.0 <= spin_s <= 0.1:
