@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from gymnasium.vector import AutoresetMode
 
-import lipgym  # noqa: F401  (registers the ids)
+import lipgym  # (registers the ids)
+import lipgym.errors
 from agents.training.vector_adapter import VectorEnvAdapter, make_batched_vec_env, unbatch_info
 from lipgym.envs import G1WalkVectorEnv, G1WalkWorkersVectorEnv
 
@@ -148,6 +149,87 @@ def test_disabled_autoreset_and_reset_mask(robot):
     np.testing.assert_array_equal(obs[1], obs0[1])  # robot 1 again from seed 1 + 1
     assert venv.envs[0].data.time == t[0] and venv.envs[2].data.time == t[2]
     venv.close()
+
+
+def test_disabled_autoreset_leaves_an_ended_robot_alone(robot):
+    """Disabled: a robot whose episode ended is not stepped again until it is reset; its
+    steps repeat its final observation and flags with a zero reward and no info."""
+    venv = _vec(robot, 2, autoreset_mode="Disabled", max_episode_steps=[2, None])
+    venv.reset(seed=0)
+    zero = np.zeros((2, 12), np.float32)
+    for _ in range(2):
+        obs, rew, term, trunc, _ = venv.step(zero)
+    assert trunc.tolist() == [True, False] and rew[0] != 0.0
+    t = venv.envs[0].data.time
+    obs2, rew2, _, trunc2, info = venv.step(zero)
+    np.testing.assert_array_equal(obs2[0], obs[0])
+    assert venv.envs[0].data.time == t and venv.envs[1].data.time > t
+    assert rew2[0] == 0.0 and trunc2.tolist() == [True, False]
+    assert info["_time"].tolist() == [False, True]
+    venv.reset(options={"reset_mask": np.array([True, False])})
+    t = venv.envs[0].data.time
+    venv.step(zero)
+    assert venv.envs[0].data.time > t  # stepped again after its reset
+    venv.close()
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_robots_may_differ_in_perturbation_and_episode_length(robot, workers):
+    """One config per robot (a push draw each, its own episode length): robot i steps as a
+    single env of its own config."""
+    pushes = [(0.3, 0.0), (0.5, 1.5), (0.4, -2.0)]
+    kws = [
+        {"push_interval_range": (t, t), "push_angle_range": (a, a), "push_impulse_range": (8, 8)}
+        for t, a in pushes
+    ]
+    configs = [lipgym.envs.make_config(None, push=True, **kw) for kw in kws]
+    limits = [30, 20, None]
+    venv = G1WalkVectorEnv(
+        3, config=configs, robot=robot, max_episode_steps=limits, autoreset_mode="Disabled"
+    )
+    if workers > 1:
+        venv.close()
+        venv = gym.make_vec(
+            ID,
+            num_envs=3,
+            vectorization_mode="vector_entry_point",
+            config=configs,
+            max_episode_steps=limits,
+            autoreset_mode="Disabled",
+            num_workers=workers,
+        )
+    singles = [
+        gym.make(ID, robot=robot, push=True, max_episode_steps=m, **kw)
+        for kw, m in zip(kws, limits, strict=True)
+    ]
+    obs, _ = venv.reset(seed=4)
+    for i, env in enumerate(singles):
+        np.testing.assert_array_equal(obs[i], env.reset(seed=4 + i)[0])
+    done = np.zeros(3, dtype=bool)
+    for _ in range(32):
+        obs, rew, term, trunc, info = venv.step(np.zeros((3, 12), np.float32))
+        for i, env in enumerate(singles):
+            if done[i]:
+                continue
+            o, r, te, tr, inf = env.step(np.zeros(12, np.float32))
+            np.testing.assert_array_equal(obs[i], o)
+            assert (rew[i], term[i], trunc[i]) == (r, te, tr)
+            assert info["push_count"][i] == inf["push_count"]
+        done |= term | trunc
+    assert done[:2].all() and not done[2]
+    starts = [e.unwrapped.pushes.history[0].t_start for e in singles]
+    assert len(set(starts)) == 3  # each robot its own push
+    venv.close()
+
+
+def test_robot_configs_may_not_differ_elsewhere(robot):
+    configs = [lipgym.envs.make_config(None), lipgym.envs.make_config(None, residual_scale=0.2)]
+    with pytest.raises(lipgym.errors.ConfigError, match=r"robot 1 .*residual_scale"):
+        G1WalkVectorEnv(2, config=configs, robot=robot)
+    with pytest.raises(ValueError, match="2 of them"):
+        G1WalkVectorEnv(2, config=configs[:1], robot=robot)
+    with pytest.raises(ValueError, match="max_episode_steps"):
+        G1WalkVectorEnv(2, robot=robot, max_episode_steps=[3, 0])
 
 
 def test_unbatch_info_follows_the_masks():

@@ -15,13 +15,21 @@ Autoreset follows Gymnasium's modes (``autoreset_mode``): ``"NextStep"`` (the de
 ``SyncVectorEnv``: the step after an episode ended resets that robot and returns its first
 observation with a zero reward), ``"SameStep"`` (the robot is reset in the step that ended its
 episode; ``info["final_obs"]`` and ``info["final_info"]`` hold what the episode ended with) and
-``"Disabled"`` (``reset(options={"reset_mask": mask})`` resets the robots of a boolean mask).
+``"Disabled"`` (``reset(options={"reset_mask": mask})`` resets the robots of a boolean mask;
+a robot whose episode ended is not stepped again until then: its later steps return its final
+observation, a zero reward and the flags it ended with, and no info).
+
+The robots may differ in their perturbations and episode lengths (``config`` a list of N
+configs, ``max_episode_steps`` a list of N limits): an evaluation runs one episode of each of
+several push draws at once. Everything else, the controller first, is one config for all.
 """
 
 from __future__ import annotations
 
 import copy
+import dataclasses
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, ClassVar
 
@@ -36,13 +44,16 @@ from lipgym.control.batch_controller import BatchAnalyticalController
 from lipgym.envs.config import WalkEnvConfig, make_config
 from lipgym.envs.measure import observe_batch, reward_batch
 from lipgym.envs.walk_env import G1WalkEnv
+from lipgym.errors import ConfigError
 from lipgym.robots import G1, LoadedRobot, load_model
 
 __all__ = [
     "ContactRow",
     "G1WalkVectorEnv",
     "check_actions",
+    "episode_limits",
     "make_vector_env",
+    "robot_configs",
     "robot_seeds",
     "usable_cpus",
 ]
@@ -156,6 +167,53 @@ def usable_cpus() -> int:
     return cpus or 1
 
 
+def robot_configs(
+    config: WalkEnvConfig | Sequence[WalkEnvConfig] | None, n: int, **overrides: Any
+) -> list[WalkEnvConfig]:
+    """The config of each of ``n`` robots: ``config`` (one for all, or a list of ``n``) with
+    ``overrides`` on each. A ConfigError names a robot whose config differs from robot 0's in
+    anything but ``perturbation`` and ``max_episode_steps`` (the batched controller, action,
+    observation and reward are one for all)."""
+    if config is None or isinstance(config, WalkEnvConfig):
+        return [make_config(config, **overrides)] * n
+    configs = [make_config(c, **overrides) for c in config]
+    if len(configs) != n:
+        raise ValueError(f"config must be one WalkEnvConfig or {n} of them, got {len(configs)}")
+    first = configs[0]
+    for i, c in enumerate(configs[1:], 1):
+        same = dataclasses.replace(
+            c, perturbation=first.perturbation, max_episode_steps=first.max_episode_steps
+        )
+        if same != first:
+            fields = [
+                f.name
+                for f in dataclasses.fields(WalkEnvConfig)
+                if getattr(same, f.name) != getattr(first, f.name)
+            ]
+            raise ConfigError(
+                f"config of robot {i} differs from robot 0's in {fields}: the robots of a "
+                "vector env may differ only in perturbation and max_episode_steps"
+            )
+    return configs
+
+
+def episode_limits(max_episode_steps: int | Sequence[int | None] | None, n: int) -> NDArray:
+    """(n,) int64 step limits (``TimeLimit``'s) from one limit, one per robot, or ``None``
+    (no limit: the largest int64)."""
+    none = np.iinfo(np.int64).max
+    values = (
+        [max_episode_steps] * n
+        if max_episode_steps is None or isinstance(max_episode_steps, int | np.integer)
+        else list(max_episode_steps)
+    )
+    if len(values) != n:
+        raise ValueError(f"max_episode_steps must be one limit or {n}, got {len(values)}")
+    for v in values:
+        if v is not None and (isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1):
+            raise ValueError(f"max_episode_steps must be ints >= 1 (or None), got {v!r}")
+    return np.array([none if v is None else int(v) for v in values], dtype=np.int64)
+
+
 def _threads(num_threads: int | None, num_envs: int) -> int:
     if num_threads is None:
         num_threads = usable_cpus()
@@ -170,8 +228,9 @@ class G1WalkVectorEnv(VectorEnv):
     Args:
         num_envs: number of robots N (>= 1).
         render_mode: ``None`` or ``"rgb_array"`` (``render()`` returns one frame per robot).
-        config: a :class:`WalkEnvConfig`; ``**overrides`` change any of its fields, as for
-            ``gym.make``; every robot has the same config.
+        config: a :class:`WalkEnvConfig`, or one per robot (they may differ only in
+            ``perturbation`` and ``max_episode_steps``, :func:`robot_configs`);
+            ``**overrides`` change any of its fields, as for ``gym.make``.
         robot: a loaded robot to share (default: load the G1).
         autoreset_mode: ``"NextStep"``, ``"SameStep"`` or ``"Disabled"`` (or the
             :class:`gymnasium.vector.AutoresetMode`).
@@ -179,7 +238,8 @@ class G1WalkVectorEnv(VectorEnv):
             the calling thread.
         max_episode_steps: truncate episodes after this many steps, as the ``TimeLimit``
             wrapper that ``gym.make(..., max_episode_steps=...)`` adds to a single env (the
-            config's ``max_episode_steps``, which also sizes the rough terrain, stays).
+            config's ``max_episode_steps``, which also sizes the rough terrain, stays); one
+            limit, or one per robot (``None``: none).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "autoreset_mode": None}
@@ -188,11 +248,11 @@ class G1WalkVectorEnv(VectorEnv):
         self,
         num_envs: int,
         render_mode: str | None = None,
-        config: WalkEnvConfig | None = None,
+        config: WalkEnvConfig | Sequence[WalkEnvConfig] | None = None,
         robot: LoadedRobot | None = None,
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         num_threads: int | None = None,
-        max_episode_steps: int | None = None,
+        max_episode_steps: int | Sequence[int | None] | None = None,
         **overrides: Any,
     ) -> None:
         if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
@@ -200,21 +260,18 @@ class G1WalkVectorEnv(VectorEnv):
         if render_mode not in (None, "rgb_array"):
             raise ValueError(f'render_mode must be None or "rgb_array", got {render_mode!r}')
         mode = AutoresetMode(autoreset_mode)
-        if max_episode_steps is not None and not (
-            isinstance(max_episode_steps, int) and max_episode_steps >= 1
-        ):
-            raise ValueError(f"max_episode_steps must be an int >= 1, got {max_episode_steps!r}")
+        n = self.num_envs = int(num_envs)
+        self._limits = episode_limits(max_episode_steps, n)
         self.max_episode_steps = max_episode_steps
-        self.config = make_config(config, **overrides)
-        self.num_envs = int(num_envs)
+        self.configs = robot_configs(config, n, **overrides)
+        self.config = self.configs[0]
         self.render_mode = render_mode
         self.robot = load_model(G1) if robot is None else robot
-        pert = self.config.perturbation
         # robots whose model never changes share one copy (the G1's buffer is ~80 MB)
         shared = None
-        if not pert.randomize and pert.terrain == "flat":
+        perts = [c.perturbation for c in self.configs]
+        if all(not p.randomize and p.terrain == "flat" for p in perts):
             shared = copy.deepcopy(self.robot.model)
-        n = self.num_envs
         self.num_threads = _threads(num_threads, n)
         # the physics threads' shares of the robots
         self._chunks = [
@@ -224,13 +281,14 @@ class G1WalkVectorEnv(VectorEnv):
         self.envs = [
             G1WalkEnv(
                 render_mode=render_mode,
-                config=self.config,
+                config=cfg,
                 robot=self.robot,
                 sim_model=shared,
                 shared_controller=AnalyticalController(self.robot, batch=self._batch, index=i),
             )
-            for i in range(n)
+            for i, cfg in enumerate(self.configs)
         ]
+        self._config_limits = np.array([c.max_episode_steps for c in self.configs])
         nominal = self.robot.model  # what the controller measures with, as the single env's
         self._models = [nominal] * n
         self._datas = [env.data for env in self.envs]
@@ -254,6 +312,7 @@ class G1WalkVectorEnv(VectorEnv):
         self._rewards = np.zeros(n)
         self._terminated = np.zeros(n, dtype=bool)
         self._truncated = np.zeros(n, dtype=bool)
+        self._ended = np.zeros(n, dtype=bool)  # Disabled mode: episode over, not reset yet
         self._started = False
 
     # ------------------------------------------------------------------ reset
@@ -290,6 +349,7 @@ class G1WalkVectorEnv(VectorEnv):
             self._obs[i], info = self.envs[i].reset(seed=seeds[i], options=opts or None)
             infos = self._add_info(infos, info, int(i))
         self._autoreset[mask] = False
+        self._ended[mask] = False
         self._started = True
         return self._obs.copy(), infos
 
@@ -354,7 +414,7 @@ class G1WalkVectorEnv(VectorEnv):
         steps = np.array([e._steps for e in sub])
         self._rewards[stable] = reward
         self._terminated[stable] = terminated
-        self._truncated[stable] = ~terminated & (steps >= self.config.max_episode_steps)
+        self._truncated[stable] = ~terminated & (steps >= self._config_limits[stable])
         _put(infos, "reward_terms", stable, terms, self.num_envs)
         _put(infos, "termination", stable, terminations, self.num_envs)
         for key, value in extra.items():
@@ -380,7 +440,12 @@ class G1WalkVectorEnv(VectorEnv):
         resetting = (
             self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         )
-        active = np.ones(n, dtype=bool) if resetting is None else ~resetting
+        if resetting is not None:
+            active = ~resetting
+        elif self.autoreset_mode == AutoresetMode.DISABLED:
+            active = ~self._ended
+        else:
+            active = np.ones(n, dtype=bool)
         stepping = np.flatnonzero(active).tolist()
         envs = self.envs
         for i in stepping:
@@ -398,7 +463,10 @@ class G1WalkVectorEnv(VectorEnv):
         self._finish(active, infos)
         if self.max_episode_steps is not None:  # as gym.make's TimeLimit wrapper
             steps = np.array([e._steps for e in envs])
-            truncated |= active & (steps >= self.max_episode_steps)
+            truncated |= active & (steps >= self._limits)
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            rewards[self._ended] = 0.0
+            self._ended |= terminated | truncated
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             done = active & (terminated | truncated)
             if done.any():

@@ -27,9 +27,19 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
-from lipgym.envs.vector_env import check_actions, robot_seeds, usable_cpus
+from lipgym.envs.config import WalkEnvConfig
+from lipgym.envs.vector_env import (
+    check_actions,
+    episode_limits,
+    robot_configs,
+    robot_seeds,
+    usable_cpus,
+)
 
 __all__ = ["G1WalkWorkersVectorEnv", "merge_infos"]
+
+#: the G1WalkVectorEnv arguments that are not config overrides
+_VECTOR_ARGS = ("config", "robot", "max_episode_steps", "num_threads")
 
 
 def _recv(conn: mp.connection.Connection, spin_s: float) -> Any:
@@ -155,11 +165,22 @@ class G1WalkWorkersVectorEnv(VectorEnv):
         self._sizes = [len(g) for g in groups]
         ctx = mp.get_context(start_method)
         wkw = {**kwargs, "render_mode": render_mode, "autoreset_mode": mode}
+        per_robot = {}  # a config or a limit per robot: each worker gets its robots'
+        if not isinstance(kwargs.get("config"), WalkEnvConfig | None):
+            rest = {k: v for k, v in kwargs.items() if k not in _VECTOR_ARGS}
+            per_robot["config"] = robot_configs(kwargs["config"], n, **rest)
+            wkw = {k: v for k, v in wkw.items() if k not in rest}
+        limit = kwargs.get("max_episode_steps")
+        if limit is not None and not isinstance(limit, int | np.integer):
+            episode_limits(limit, n)  # a bad limit fails here, naming itself
+            per_robot["max_episode_steps"] = list(limit)
         self._conns, self._procs = [], []
         for k, size in enumerate(self._sizes):
             parent, child = ctx.Pipe()
             cpu = cpus[k % len(cpus)] if cpus else None
-            proc = ctx.Process(target=_worker, args=(child, size, wkw, cpu, spin_s), daemon=True)
+            rows = slice(self._starts[k], self._starts[k] + size)
+            args = (child, size, {**wkw, **{key: v[rows] for key, v in per_robot.items()}})
+            proc = ctx.Process(target=_worker, args=(*args, cpu, spin_s), daemon=True)
             proc.start()
             child.close()
             self._conns.append(parent)
