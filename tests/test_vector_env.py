@@ -177,7 +177,7 @@ def test_disabled_autoreset_leaves_an_ended_robot_alone(robot):
 def test_robots_may_differ_in_perturbation_and_episode_length(robot, workers):
     """One config per robot (a push draw each, its own episode length): robot i steps as a
     single env of its own config."""
-    pushes = [(0.3, 0.0), (0.5, 1.5), (0.4, -2.0)]
+    pushes = [(0.3, 0.0), (0.2, 1.5), (0.4, -2.0)]
     kws = [
         {"push_interval_range": (t, t), "push_angle_range": (a, a), "push_impulse_range": (8, 8)}
         for t, a in pushes
