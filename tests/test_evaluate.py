@@ -220,12 +220,46 @@ def test_a_preset_given_for_every_agent_replaces_their_own_controller():
     }
 
 
-def test_workers_give_identical_results(trained_run):
+def test_workers_and_batches_give_identical_results(trained_run):
+    """Forked workers, and episodes run at once as the robots of a vector env, give the
+    results of one env per episode in this process."""
     kw = dict(suite="flat", episodes=3, seed=7, max_episode_steps=40)
-    one = runner.evaluate([trained_run], workers=1, **kw)
-    two = runner.evaluate([trained_run], workers=2, **kw)
+    one = runner.evaluate([trained_run], workers=1, batch=1, **kw)
+    two = runner.evaluate([trained_run], workers=2, batch=2, **kw)
     assert one["results"] == two["results"]
     assert [r["agent"] for r in one["results"]] == ["plan-only", "run"]
+    assert two["executor"] == {"kind": "pool", "workers": 2, "batch": 2}
+
+
+def test_run_episodes_gives_the_records_of_run_episode(robot):
+    """Episodes with their own push draws and lengths, run at once: each record is that of the
+    episode run alone (plan-only; a push delivered in each)."""
+    from agents.evaluation.episode import run_episode, run_episodes
+    from agents.evaluation.specs import PLAN_ONLY
+
+    draws = [(0.2, 0.0, 40), (0.3, 1.5, 30), (0.25, -2.5, 45)]
+    overrides = [
+        {
+            "push": True,
+            "push_interval_range": (t, t),
+            "push_angle_range": (a, a),
+            "push_impulse_range": (20.0, 20.0),
+            "max_episode_steps": m,
+        }
+        for t, a, m in draws
+    ]
+    seeds = [3, 9, 4]
+    env_id = "lipgym/G1Walk-v0"
+    together = run_episodes(PLAN_ONLY, env_id, overrides, seeds, robot=robot)
+    alone = [
+        run_episode(PLAN_ONLY, env_id, o, s, robot=robot)
+        for o, s in zip(overrides, seeds, strict=True)
+    ]
+    assert together == alone
+    assert all(r["push_delivered_Ns"] > 0 for r in alone)
+    assert all(r["steps"] <= m for r, (*_, m) in zip(alone, draws, strict=True))
+    with pytest.raises(ValueError, match="as long"):
+        run_episodes(PLAN_ONLY, env_id, overrides, seeds[:2], robot=robot)
 
 
 def _pickles_only(run):

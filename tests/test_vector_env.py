@@ -158,7 +158,7 @@ def test_disabled_autoreset_leaves_an_ended_robot_alone(robot):
     venv.reset(seed=0)
     zero = np.zeros((2, 12), np.float32)
     for _ in range(2):
-        obs, rew, term, trunc, _ = venv.step(zero)
+        obs, rew, _, trunc, _ = venv.step(zero)
     assert trunc.tolist() == [True, False] and rew[0] != 0.0
     t = venv.envs[0].data.time
     obs2, rew2, _, trunc2, info = venv.step(zero)

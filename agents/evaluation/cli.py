@@ -35,7 +35,10 @@ Episode ``i`` of every agent, scenario and level has the env seed ``episode_seed
 comparison is paired and ``--workers W`` gives the results of ``--workers 1``; so does
 ``--ray [ADDRESS]`` (each episode a Ray task, on a Ray instance started here or on a cluster,
 :mod:`agents.evaluation.ray_executor`; the report's ``executor`` records where they ran and
-which were retried after a worker died). Progress (episodes done / total, ETA) goes to stderr.
+which were retried after a worker died). ``--batch B`` (default 16) runs up to B episodes of one
+agent, scenario and level at once in each worker, the robots of one batched vector env: the
+same records as one env per episode (``--batch 1``), in a fraction of the time. Progress
+(episodes done / total, ETA) goes to stderr.
 """
 
 from __future__ import annotations
@@ -58,7 +61,7 @@ from agents.cli import (
 )
 from agents.evaluation.loading import shipped_checkpoints
 from agents.evaluation.report import print_report, write_csv, write_plots
-from agents.evaluation.runner import evaluate, write_videos
+from agents.evaluation.runner import DEFAULT_BATCH, evaluate, write_videos
 from agents.evaluation.scenarios import (
     EVAL_ENV,
     PUSH_EPISODES,
@@ -133,6 +136,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=os.cpu_count() or 1,
         help="parallel processes (fork), 1-256; default: the CPU count",
     )
+    p.add_argument(
+        "--batch",
+        type=bounded_int(1, 256, "episodes at once"),
+        default=DEFAULT_BATCH,
+        help="episodes of one agent, scenario and level run at once in a worker, as the "
+        f"robots of one batched vector env, 1-256 (1: one env each); default {DEFAULT_BATCH}",
+    )
     p.add_argument("--json", help="write the report here")
     p.add_argument("--csv", help="write the result table here")
     p.add_argument("--plot", help="write plots into this directory")
@@ -193,7 +203,9 @@ def build_parser() -> argparse.ArgumentParser:
 def executor_line(info: dict[str, Any]) -> str:
     """One line on where the episodes ran: the pool, or Ray's cluster, tasks and retries."""
     if info["kind"] != "ray":
-        return f"episodes: {info['kind']}, {info['workers']} worker(s)"
+        batch = info.get("batch", 1)
+        at_once = f", up to {batch} at once" if batch > 1 else ""
+        return f"episodes: {info['kind']}, {info['workers']} worker(s){at_once}"
     line = (
         f"episodes: {info['tasks']} Ray tasks on {info['address']} ({info['nodes']} node(s), "
         f"{info['cpus']:g} CPUs), {info['attempts']} attempts"
@@ -244,6 +256,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             progress=not args.quiet,
             trust_pickle=args.trust_pickle,
             ray=args.ray,
+            batch=args.batch,
         )
     except ConnectionError as exc:  # --ray ADDRESS: no cluster there
         p.error(f"--ray {args.ray}: {exc}")

@@ -2,7 +2,10 @@
 
 Episode ``i`` of every agent, scenario and push level uses the env seed ``episode_seed(S, i)``
 and a fresh env, so ``workers=W`` (forked processes, each loading its own model) gives results
-identical to ``workers=1``, and the order the episodes finish in does not matter.
+identical to ``workers=1``, and the order the episodes finish in does not matter. With
+``batch=B`` > 1 the episodes of one agent, scenario and level run up to B at once, the robots of
+one batched vector env (:func:`~agents.evaluation.episode.run_episodes`): the same records, in
+a fraction of the time.
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ import numpy as np
 
 from agents.evaluation.compare import push_comparisons, vs_plan_only
 from agents.evaluation.configs import config_as_json, config_diff, dotted
-from agents.evaluation.episode import make_env, run_episode
+from agents.evaluation.episode import make_env, run_episode, run_episodes
 from agents.evaluation.loading import clear_cache, init_worker, load_checkpoints
 from agents.evaluation.metrics import aggregate
 from agents.evaluation.priors import agent_interface, baseline_agents, config_of, with_shared
@@ -36,7 +39,14 @@ from agents.versions import versions
 from lipgym.envs import WalkEnvConfig
 from lipgym.robots import G1, load_model
 
-__all__ = ["agent_config", "episode_overrides", "evaluate", "mismatches", "write_videos"]
+__all__ = [
+    "DEFAULT_BATCH",
+    "agent_config",
+    "episode_overrides",
+    "evaluate",
+    "mismatches",
+    "write_videos",
+]
 
 _STATE: dict[str, Any] = {}  # set before the workers fork: robot, agents, scenarios, overrides
 
@@ -77,6 +87,32 @@ def _run_job(job: tuple[int, int, int | None, int]) -> dict[str, Any]:
     return {**rec, "agent": a, "scenario": s, "level": level, "index": index}
 
 
+def _run_group(jobs: list[tuple[int, int, int | None, int]]) -> list[dict[str, Any]]:
+    """:func:`_run_job` of jobs of one agent, scenario and level, as one batch of robots."""
+    a, s, level, _ = jobs[0]
+    scenario: Scenario = _STATE["scenarios"][s]
+    agent = _STATE["agents"][a]
+    records = run_episodes(
+        agent,
+        scenario.env_id,
+        [episode_overrides(scenario, level, index, agent) for *_, index in jobs],
+        [episode_seed(_STATE["seed"], index) for *_, index in jobs],
+        robot=_STATE["robot"],
+    )
+    return [
+        {**rec, "agent": a, "scenario": s, "level": level, "index": index}
+        for rec, (*_, index) in zip(records, jobs, strict=True)
+    ]
+
+
+def _groups(jobs: list, batch: int) -> list[list]:
+    """``jobs`` in groups of at most ``batch`` of one agent, scenario and level (in order)."""
+    by_key: dict[tuple, list] = {}
+    for job in jobs:
+        by_key.setdefault(job[:3], []).append(job)
+    return [g[k : k + batch] for g in by_key.values() for k in range(0, len(g), batch)]
+
+
 class _Progress:
     """``episodes done / total``, elapsed and ETA on stderr, at most every ``every_s`` (the
     total grows while push sweeps are extended)."""
@@ -101,10 +137,11 @@ class _Progress:
 
 
 @contextlib.contextmanager
-def _executor(workers: int, progress: _Progress, ray: str | None = None):
+def _executor(workers: int, progress: _Progress, ray: str | None = None, batch: int = 1):
     """A function running a list of jobs into records (in job order for Ray, else in the
     order they finish): in this process, in ``workers`` forked processes, or as Ray tasks
-    (``ray``: an address, or ``"local"``); its ``info`` is the report's ``executor``."""
+    (``ray``: an address, or ``"local"``; one episode each); its ``info`` is the report's
+    ``executor``. ``batch`` > 1: up to that many episodes at once (:func:`_run_group`)."""
     if ray is not None:
         from agents.evaluation.ray_executor import ray_jobs
 
@@ -119,12 +156,18 @@ def _executor(workers: int, progress: _Progress, ray: str | None = None):
         def run(jobs: list) -> list[dict[str, Any]]:
             progress.total += len(jobs)
             out = []
+            if batch > 1:
+                for recs in mapper(_run_group, _groups(jobs, batch)):
+                    for rec in recs:
+                        out.append(rec)
+                        progress.step()
+                return out
             for rec in mapper(_run_job, jobs):
                 out.append(rec)
                 progress.step()
             return out
 
-        run.info = info
+        run.info = {**info, "batch": batch}
         return run
 
     if workers <= 1:
@@ -142,6 +185,9 @@ def _executor(workers: int, progress: _Progress, ray: str | None = None):
             {"kind": "pool", "workers": workers},
         )
 
+
+#: episodes run at once by default (robots of one vector env; see :func:`evaluate`)
+DEFAULT_BATCH = 16
 
 #: levels the push benchmark runs first (2–8 N·s with the default step), then one or two more
 #: per round for each agent until :func:`sweep_done`
@@ -220,6 +266,7 @@ def evaluate(
     push_level_step: float = PUSH_LEVEL_STEP,
     trust_pickle: bool = False,
     ray: str | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> dict[str, Any]:
     """Run the evaluation; the report (the JSON layout).
 
@@ -245,11 +292,15 @@ def evaluate(
         ray: run every episode as a Ray task (:mod:`agents.evaluation.ray_executor`):
             ``"local"`` on a Ray instance started here, or a cluster's address (``auto``,
             ``HOST:PORT``, ``ray://HOST:PORT``); None: this process or the fork pool.
+        batch: the most episodes (of one agent, scenario and level) run at once, as the robots
+            of one batched vector env, >= 1 (1: one env per episode; the records are the same;
+            Ray runs one episode per task).
     """
     for name, value in (
         ("episodes", episodes),
         ("workers", workers),
         ("push_episodes", push_episodes),
+        ("batch", batch),
     ):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name} must be an integer >= 1, got {value!r}")
@@ -304,7 +355,7 @@ def evaluate(
         )
         for i in range(n_episodes(s))
     ]
-    with _executor(workers, _Progress(progress), ray) as run:
+    with _executor(workers, _Progress(progress), ray, batch) as run:
         records = run(jobs)
         while jobs:  # extend each push benchmark sweep until survival is 0 twice running
             jobs = [
