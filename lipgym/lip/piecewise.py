@@ -307,6 +307,11 @@ class PiecewisePolynomial:
         new = np.union1d(self._breaks, np.asarray(breaks, dtype=float))
         if new[0] < self.t0:
             raise ValueError(f"breaks must be >= t0 = {self.t0}")
+        return self._refined(new)
+
+    def _refined(self, new: NDArray[np.float64]) -> PiecewisePolynomial:
+        """:meth:`refine` onto ``new``, sorted unique breaks from ``t0`` that hold every one of
+        this function's."""
         if new.size == self._breaks.size:  # no break to add: the same function, as it is
             return self
         idx = np.searchsorted(self._breaks, new, side="right") - 1
@@ -335,8 +340,10 @@ class PiecewisePolynomial:
                 f"both terms must start at the same t0 (got {self.t0} and {other.t0}); "
                 "use pad_before() on the later one"
             )
+        if self._breaks_list == other._breaks_list:
+            return self, other
         union = np.union1d(self._breaks, other._breaks)
-        return self.refine(union), other.refine(union)
+        return self._refined(union), other._refined(union)
 
     def __add__(self, other: object) -> PiecewisePolynomial:
         if isinstance(other, int | float | np.floating | np.integer):
@@ -350,7 +357,8 @@ class PiecewisePolynomial:
         c = np.zeros((a.n_pieces, n_k))
         c[:, : a._coeffs.shape[1]] += a._coeffs
         c[:, : b._coeffs.shape[1]] += b._coeffs
-        return PiecewisePolynomial(a._breaks, c)
+        _finite("coeffs", c)  # a sum of finite terms can overflow
+        return PiecewisePolynomial._trusted(a._breaks, c)
 
     __radd__ = __add__
 
