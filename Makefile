@@ -15,8 +15,9 @@ $(STAMP): pyproject.toml constraints.txt
 	touch $(STAMP)
 
 # the shipped checkpoints (checkpoints/*/) vs plan-only on every suite, 5 episodes per point
-# (18.7 min on 2 cores beside a test run, measured with the per-robot controller; its single env now steps about
-# half as fast, docs/benchmarks.md#vector-env-throughput-benchmarksbench_vectorpy); `make results` is the full evaluation behind docs/results.md
+# (7.7 min on the 2 cores, each worker running the episodes of one agent and scenario at once on the
+# batched vector env, docs/benchmarks.md#evaluation-through-the-vector-env); `make results` is the full
+# evaluation behind docs/results.md
 evaluate: $(STAMP)
 	MUJOCO_GL=egl $(PY) evaluate.py --suite all --episodes 5 --push-episodes 8 --workers $(NPROC) \
 		--json results/eval.json --csv results/eval.csv --plot results

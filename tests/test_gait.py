@@ -257,3 +257,23 @@ def test_lateral_speed_and_turning_rate_ramp_by_the_change_limits():
     assert now.lateral == 0.2 and now.turn == 0.5
     with pytest.raises(ValueError, match="max_lateral_change"):
         GaitConfig(max_lateral_change=-0.1)
+
+
+def test_horizon_keeps_the_swings_it_would_rebuild_the_same():
+    """Rolling the horizon reuses the swings of the footsteps it regenerates unchanged (the
+    same objects) and gives the plan of rebuilding every swing, bit for bit."""
+    cmd = Command(vx=0.25, vy=0.02, yaw_rate=0.1)
+    kept = planner(cmd)
+    rebuilt = planner(cmd)
+    rebuilt._same_swing = lambda j, before: None  # every swing built anew
+    reused = 0
+    for t in np.arange(0.0, 6.0, 0.01):
+        swings = list(kept._swings)
+        if kept.update(t):  # the footsteps after the current one were regenerated
+            ahead = kept._swings[kept._current_step(t) + 1 :]
+            reused += sum(any(s is o for o in swings) for s in ahead)
+        rebuilt.update(t)
+        a, b = kept.reference(t), rebuilt.reference(t)
+        for name in ("com_pos", "com_vel", "zmp", "feet", "feet_rate", "next_footsteps"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert reused > 0

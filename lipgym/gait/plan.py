@@ -43,6 +43,14 @@ __all__ = ["GaitPlanner", "GaitReference", "WalkingPlan"]
 _HISTORY = 4  # placements kept behind the current stance foot
 
 
+def _same_floats(a: Footstep, b: Footstep) -> bool:
+    """Whether two footsteps have the same (x, y, yaw), bit for bit (signed zeros told apart)."""
+    return all(
+        u == v and math.copysign(1.0, u) == math.copysign(1.0, v)
+        for u, v in ((a.x, b.x), (a.y, b.y), (a.yaw, b.yaw))
+    )
+
+
 class GaitPlanner:
     """Plans footsteps from a command and keeps a bounded :class:`WalkingPlan` up to date.
 
@@ -98,7 +106,10 @@ class GaitPlanner:
             return self._start_end
         return self._t_land[k - 1] + self._transfers[k - 1]
 
-    def _append(self, step: Footstep) -> None:
+    def _append(self, step: Footstep, before: tuple | None = None) -> None:
+        """Add ``step`` after the last placement, with its nominal timing and swing (the swing
+        ``before`` held at this index, ``(placements, t_lift, t_land, swings)`` of the horizon
+        before it was regenerated, where it would be the same)."""
         k = len(self._placements)
         t_lift = self._lift_time(k)
         t_land = t_lift + self.config.single_support
@@ -107,7 +118,32 @@ class GaitPlanner:
         self._t_lift.append(t_lift)
         self._t_land.append(t_land)
         self._transfers.append(c.double_support)
-        self._swings.append(self._swing_from_rest(k, c.swing_height, c.touchdown_depth))
+        sw = None if before is None else self._same_swing(k, before)
+        if sw is None:
+            sw = self._swing_from_rest(k, c.swing_height, c.touchdown_depth)
+        self._swings.append(sw)
+
+    def _same_swing(self, j: int, before: tuple) -> SwingTrajectory | None:
+        """The swing ``before`` held for placement ``j`` if it is what :meth:`_swing_from_rest`
+        would build now with the config's height and depth (its placements ``j − 2 … j`` and
+        its times unchanged, bit for bit), else None."""
+        placements, t_lift, t_land, swings = before
+        if j >= len(swings) or swings[j] is None:
+            return None
+        sw, c = swings[j], self.config
+        if not (
+            t_lift[j] == self._t_lift[j]
+            and t_land[j] == self._t_land[j]
+            and sw.height == c.swing_height
+            and sw.depth == c.touchdown_depth
+            and sw.t_lift == t_lift[j]  # a swing from rest, not one re-targeted mid-air
+        ):
+            return None
+        for i in (j - 2, j - 1, j):
+            a, b = placements[i], self._placements[i]
+            if a is not b and not (a.side == b.side and _same_floats(a, b)):
+                return None
+        return sw
 
     def _swing_from_rest(self, j: int, height: float, depth: float) -> SwingTrajectory:
         """The swing of placement ``j`` from rest at ``p_{j−2}`` on its lift-off to rest on
@@ -158,13 +194,15 @@ class GaitPlanner:
     def _extend(self, t: float) -> None:
         """Regenerate the footsteps not lifted yet at ``t`` from the command (plus a stop)."""
         k = max(self._current_step(t), 1)
+        before = (self._placements[:], self._t_lift[:], self._t_land[:], self._swings[:])
         self._truncate(k + 1)
         if not self.stopping:
             for _ in range(self.config.horizon_steps):
-                self._append(next_footstep(self._placements[-1], self.command, self.config))
+                step = next_footstep(self._placements[-1], self.command, self.config)
+                self._append(step, before)
         last = self._placements[-1]
         if len(self._placements) < 3 or not self._is_stop(last):
-            self._append(place(self._placements[-1].path, 1 - last.side, self.config))
+            self._append(place(self._placements[-1].path, 1 - last.side, self.config), before)
 
     def _is_stop(self, step: Footstep) -> bool:
         prev = self._placements[-2]
