@@ -131,7 +131,8 @@ class G1WalkWorkersVectorEnv(VectorEnv):
             loaded modules; ``"spawn"`` where fork is unsafe).
         spin_s: how long (s) a worker polls for its next command before it blocks.
         **kwargs: the :class:`G1WalkVectorEnv` arguments (config, overrides,
-            ``max_episode_steps``); each worker loads its own robot.
+            ``max_episode_steps``; a config or limit per robot reaches the worker of that
+            robot); each worker loads its own robot.
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "autoreset_mode": None}
