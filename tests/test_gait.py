@@ -277,3 +277,26 @@ def test_horizon_keeps_the_swings_it_would_rebuild_the_same():
         for name in ("com_pos", "com_vel", "zmp", "feet", "feet_rate", "next_footsteps"):
             np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
     assert reused > 0
+
+
+def test_quintic_of_vectors_is_the_array_formula_bit_for_bit():
+    """The per-component fast path of quintic_coeffs gives the array formula's bits."""
+    from lipgym.gait.swing import quintic_coeffs
+
+    rng = np.random.default_rng(5)
+    for _ in range(200):
+        p0, v0, a0, p1, v1 = (rng.standard_normal(3) for _ in range(5))
+        T = float(rng.uniform(0.05, 1.0))
+        for end in (None, v1):
+            fast = quintic_coeffs(p0, v0, a0, p1, T, v1=end)
+            arrays = quintic_coeffs(p0[None], v0[None], a0[None], p1[None], T, v1=end)
+            assert fast.shape == (6, 3)
+            np.testing.assert_array_equal(fast, arrays[:, 0])
+
+
+def test_swing_position_is_the_state_position():
+    sw = SwingTrajectory.between([0.0, 0.1, 0.0], [0.3, 0.12, 0.2], 1.0, 1.4, 0.08, 0.01)
+    sw = sw.through(1.1, [0.15, 0.2, 0.1], 1.25, [0.5, 0.0, 0.3], [0.3, 0.12, 0.2])
+    for t in np.linspace(1.1, 1.4, 31):
+        np.testing.assert_array_equal(sw.position(t), sw.state(t)[0])
+    np.testing.assert_allclose(sw.target, [0.3, 0.12, 0.2], atol=1e-12)

@@ -167,7 +167,7 @@ class GaitPlanner:
         t0 = max(t, sw.t_lift)
         if c.keep_out_length <= 0.0 or t0 >= sw.t_land - 0.05:
             return sw
-        p = sw.state(t0)[0]
+        p = sw.position(t0)
         goal = sw.target
         side = 1.0 if self._placements[j].side == LEFT else -1.0
         stance = self._placements[j - 1].pose

@@ -37,6 +37,8 @@ def quintic_coeffs(
     (``v1`` default 0: at rest)."""
     T = float(duration)
     p0, v0, a0, p1 = (np.asarray(x, dtype=float) for x in (p0, v0, a0, p1))
+    if p0.ndim == 1 and p0.shape == v0.shape == a0.shape == p1.shape:
+        return _quintic_rows(p0.tolist(), v0.tolist(), a0.tolist(), p1.tolist(), T, v1)
     d = p1 - p0 - v0 * T - 0.5 * a0 * T**2
     dv = -v0 - a0 * T
     if v1 is not None:
@@ -46,6 +48,41 @@ def quintic_coeffs(
     c4 = (-15 * d + 7 * dv * T - da * T**2) / T**4
     c5 = (6 * d - 3 * dv * T + 0.5 * da * T**2) / T**5
     return np.stack([p0, v0, 0.5 * a0, c3, c4, c5])
+
+
+def _quintic_rows(p0, v0, a0, p1, T: float, v1) -> NDArray[np.float64]:
+    """:func:`quintic_coeffs` of vectors given as lists of floats: the same operations, in the
+    same order, per component (the same bits), without an array operation each."""
+    v1 = None if v1 is None else np.asarray(v1, dtype=float)
+    if v1 is not None and v1.shape != (len(p0),):
+        v1 = np.broadcast_to(v1, (len(p0),))
+    T2, T3, T4, T5 = T**2, T**3, T**4, T**5
+    out = []
+    for i, (x0, xv, xa, x1) in enumerate(zip(p0, v0, a0, p1, strict=True)):
+        d = x1 - x0 - xv * T - 0.5 * xa * T2
+        dv = -xv - xa * T
+        if v1 is not None:
+            dv = dv + float(v1[i])
+        da = -xa
+        out.append(
+            (
+                x0,
+                xv,
+                0.5 * xa,
+                (10 * d - 4 * dv * T + 0.5 * da * T2) / T3,
+                (-15 * d + 7 * dv * T - da * T2) / T4,
+                (6 * d - 3 * dv * T + 0.5 * da * T2) / T5,
+            )
+        )
+    return np.array(out).T.copy()
+
+
+def _position(c: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
+    """The position part of :func:`_poly` (the same operations)."""
+    p = c[5]
+    for k in (4, 3, 2, 1, 0):
+        p = p * tau + c[k]
+    return p
 
 
 def _poly(c: NDArray[np.float64], tau: float) -> tuple[NDArray[np.float64], ...]:
@@ -175,12 +212,18 @@ class SwingTrajectory:
         zuu = 64.0 * H * (6 * s * ds**2 - 6 * s**2) - d * 60 * u * (1 - u) * (1 - 2 * u)
         return z, zu / T, zuu / T**2
 
+    def position(self, t: float) -> NDArray[np.float64]:
+        """(x, y, yaw) at ``t`` inside the swing (what :meth:`state` gives first)."""
+        if self.via_xy_yaw is not None and t >= self.t_via:
+            return _position(self.via_xy_yaw, t - self.t_via)
+        return _position(self.xy_yaw, t - self.t_lift)
+
     @property
     def target(self) -> NDArray[np.float64]:
         """Landing (x, y, yaw)."""
         if self.via_xy_yaw is not None:
-            return _poly(self.via_xy_yaw, self.t_land - self.t_via)[0]
-        return _poly(self.xy_yaw, self.t_land - self.t_lift)[0]
+            return _position(self.via_xy_yaw, self.t_land - self.t_via)
+        return _position(self.xy_yaw, self.t_land - self.t_lift)
 
     def evaluate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(pose, rate)``: (x, y, z, yaw) and their time derivatives at ``t`` (clamped)."""
@@ -217,10 +260,11 @@ def _enters(a: NDArray[np.float64], b: NDArray[np.float64], length: float, width
     """Whether the segment ``a → b`` (stance frame: forward, lateral on the swing's own side)
     passes through the keep-out ``|forward| < length, lateral < width``."""
     lo, hi = 0.0, 1.0
-    d = b - a
+    (a0, a1), (b0, b1) = a.tolist(), b.tolist()  # floats: the same arithmetic, no array ops
+    d0, d1 = b0 - a0, b1 - a1
     length, width = length - 1e-9, width - 1e-9  # a path along its edge keeps clear
     # each constraint as c0 + c1 λ < 0
-    for c0, c1 in ((a[0] - length, d[0]), (-a[0] - length, -d[0]), (a[1] - width, d[1])):
+    for c0, c1 in ((a0 - length, d0), (-a0 - length, -d0), (a1 - width, d1)):
         if abs(c1) < 1e-12:
             if c0 >= 0.0:
                 return False
