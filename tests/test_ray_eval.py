@@ -68,7 +68,7 @@ def test_local_ray_gives_the_pool_results_and_extends_push_sweeps(trained_run, t
     ex = got["executor"]
     assert ex["kind"] == "ray" and ex["address"] == "local" and ex["cpus"] == 2
     assert ex["retries"] == 0 and ex["attempts"] == ex["tasks"] > 8
-    assert local["executor"] == {"kind": "pool", "workers": 2}
+    assert local["executor"] == {"kind": "pool", "workers": 2, "batch": 16}  # batched episodes
 
 
 def test_a_cluster_evaluation_ships_pickled_checkpoints_and_gives_the_local_results(
@@ -120,6 +120,10 @@ def test_the_printed_report_says_which_episodes_were_retried():
         "its worker died (jobs (1, 0, None, 3))"
     )
     assert executor_line({"kind": "pool", "workers": 2}) == "episodes: pool, 2 worker(s)"
+    assert (
+        executor_line({"kind": "pool", "workers": 2, "batch": 16})
+        == "episodes: pool, 2 worker(s), up to 16 at once"
+    )
 
 
 def test_an_empty_ray_address_is_exit_2(capsys):
