@@ -232,6 +232,22 @@ def test_robot_configs_may_not_differ_elsewhere(robot):
         G1WalkVectorEnv(2, robot=robot, max_episode_steps=[3, 0])
 
 
+def test_merge_infos_of_groups():
+    from lipgym.envs.vector_workers import merge_infos
+
+    a = {"x": np.array([1.0, 2.0]), "_x": np.array([True, True]), "t": np.array(["a", None])}
+    a["_t"] = np.array([True, False])
+    a["d"], a["_d"] = {"y": np.array([5, 6]), "_y": np.array([True, True])}, np.array([True] * 2)
+    b = {"x": np.array([3.0]), "_x": np.array([True]), "z": np.array([7]), "_z": np.array([True])}
+    out = merge_infos([a, b], [0, 2], 3)
+    np.testing.assert_array_equal(out["x"], [1.0, 2.0, 3.0])
+    assert out["_x"].tolist() == [True, True, True]
+    assert out["t"].tolist() == ["a", None, None] and out["_t"].tolist() == [True, False, False]
+    assert out["z"].tolist() == [0, 0, 7] and out["_z"].tolist() == [False, False, True]
+    assert out["d"]["y"].tolist() == [5, 6, 0] and out["d"]["_y"].tolist() == [True, True, False]
+    assert out["_d"].tolist() == [True, True, False]
+
+
 def test_unbatch_info_follows_the_masks():
     info = {"a": np.array([1, 2]), "_a": np.array([True, False]), "d": {"x": np.array([3, 4])}}
     info["_d"] = np.array([True, True])

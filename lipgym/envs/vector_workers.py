@@ -96,22 +96,32 @@ def merge_infos(parts: list[dict[str, Any]], starts: list[int], n: int) -> dict[
     """Gymnasium vector infos of consecutive groups of robots (group k's rows start at robot
     ``starts[k]``) as the infos of all ``n`` robots (arrays and ``_key`` masks, recursively)."""
     out: dict[str, Any] = {}
-    for part, start in zip(parts, starts, strict=True):
-        for key, value in part.items():
-            if isinstance(value, dict):
+    nested = []
+    for key in dict.fromkeys(k for part in parts for k in part):
+        values = [part.get(key) for part in parts]
+        if any(isinstance(v, dict) for v in values):
+            nested.append(key)
+            continue
+        if (
+            all(v is not None for v in values)
+            and len({(v.dtype, v.shape[1:]) for v in values}) == 1
+            and sum(len(v) for v in values) == n
+        ):  # every group has it alike: one concatenation (the groups are in order)
+            out[key] = np.concatenate(values)
+            continue
+        arr = None
+        for value, start in zip(values, starts, strict=True):
+            if value is None:
                 continue
-            rows = slice(start, start + len(value))
-            arr = out.get(key)
             if arr is None:
                 arr = out[key] = (
                     np.full(n, None, dtype=object)
                     if value.dtype == object
                     else np.zeros((n, *value.shape[1:]), dtype=value.dtype)
                 )
-            arr[rows] = value
-    for key in {k for part in parts for k, v in part.items() if isinstance(v, dict)}:
-        subs = [part.get(key, {}) for part in parts]
-        out[key] = merge_infos(subs, starts, n)
+            arr[start : start + len(value)] = value
+    for key in nested:
+        out[key] = merge_infos([part.get(key, {}) for part in parts], starts, n)
     for part in parts:  # masks of keys a group lacks: False there
         for key in part:
             if not key.startswith("_"):
