@@ -279,6 +279,47 @@ def test_horizon_keeps_the_swings_it_would_rebuild_the_same():
     assert reused > 0
 
 
+class _EagerPlanner(GaitPlanner):
+    """A planner that builds every swing an edit marks at once (after each edit)."""
+
+    def shift_footstep(self, index, dx, dy, t):
+        super().shift_footstep(index, dx, dy, t)
+        self._settle()
+
+    def _delay(self, first, shift, land_only=False):
+        super()._delay(first, shift, land_only)
+        self._settle()
+
+
+def test_footstep_edits_build_each_marked_swing_once_with_the_eager_result():
+    """Edits mark the swings they change and the replan builds each once: the plan of building
+    them after every edit, bit for bit, and no marker reaches the plan."""
+    cmd = Command(vx=0.25, vy=0.02, yaw_rate=0.1)
+    lazy, eager = planner(cmd), GaitPlanner.__new__(_EagerPlanner)
+    eager.__dict__.update(planner(cmd).__dict__)
+    edits = 0
+    for t in np.arange(0.0, 6.0, 0.01):
+        for gp in (lazy, eager):
+            gp.update(t)
+        plan = lazy.plan
+        k = lazy._current_step(t)
+        if k >= 2 and round(t * 100) % 37 == 0 and k + 2 < len(plan.placements) - 1:
+            for gp in (lazy, eager):
+                if t < gp.plan.t_lift[k + 1]:
+                    gp.set_single_support(k + 1, 0.35, t)
+                if gp.plan.t_lift[k] <= t < gp.plan.t_land[k]:
+                    gp.shift_footstep(k, 0.01, -0.005, t)
+                gp.shift_footstep(k + 1, -0.02, 0.01, t)
+                gp.shift_footstep(k + 2, 0.015, 0.0, t)
+                gp.replan(t)
+            edits += 1
+        assert all(isinstance(s, SwingTrajectory | None) for s in lazy.plan.swings)
+        a, b = lazy.reference(t), eager.reference(t)
+        for name in ("com_pos", "com_vel", "zmp", "feet", "feet_rate", "next_footsteps"):
+            np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+    assert edits >= 5
+
+
 def test_quintic_of_vectors_is_the_array_formula_bit_for_bit():
     """The per-component fast path of quintic_coeffs gives the array formula's bits."""
     from lipgym.gait.swing import quintic_coeffs

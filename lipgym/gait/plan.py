@@ -51,6 +51,17 @@ def _same_floats(a: Footstep, b: Footstep) -> bool:
     )
 
 
+class _FromRest:
+    """A swing to build from rest (:meth:`GaitPlanner._swing_from_rest`) before it is read: the
+    footstep edits that move later footsteps or their timing mark those swings, and each is built
+    once, from the final footsteps, however many edits came before the plan is rebuilt."""
+
+    __slots__ = ("depth", "height")
+
+    def __init__(self, height: float, depth: float) -> None:
+        self.height, self.depth = height, depth
+
+
 class GaitPlanner:
     """Plans footsteps from a command and keeps a bounded :class:`WalkingPlan` up to date.
 
@@ -91,7 +102,7 @@ class GaitPlanner:
         self._placements: list[Footstep] = first
         self._t_lift: list[float] = [-math.inf, -math.inf]
         self._t_land: list[float] = [-math.inf, -math.inf]
-        self._swings: list[SwingTrajectory | None] = [None, None]
+        self._swings: list[SwingTrajectory | _FromRest | None] = [None, None]
         self._transfers: list[float] = [config.double_support, config.double_support]
         self._first_index = 0
         self._z_init = np.asarray(com_pos, dtype=float)[:2].copy()
@@ -158,6 +169,13 @@ class GaitPlanner:
         )
         return self._routed(j, sw, sw.t_lift)
 
+    def _settle(self) -> None:
+        """Build the swings the footstep edits left marked (:class:`_FromRest`)."""
+        swings = self._swings
+        for j, sw in enumerate(swings):
+            if type(sw) is _FromRest:
+                swings[j] = self._swing_from_rest(j, sw.height, sw.depth)
+
     def _routed(self, j: int, sw: SwingTrajectory, t: float) -> SwingTrajectory:
         """Swing ``sw`` of placement ``j`` from ``t`` on, through the corner of the stance
         foot's keep-out where its path would cross it (``keep_out_length`` > 0); unchanged
@@ -193,6 +211,7 @@ class GaitPlanner:
 
     def _extend(self, t: float) -> None:
         """Regenerate the footsteps not lifted yet at ``t`` from the command (plus a stop)."""
+        self._settle()
         k = max(self._current_step(t), 1)
         before = (self._placements[:], self._t_lift[:], self._t_land[:], self._swings[:])
         self._truncate(k + 1)
@@ -245,6 +264,7 @@ class GaitPlanner:
         return np.array(levels), np.array(starts), np.array(durations), t_begin
 
     def _build(self, t: float, pos: NDArray[np.float64], vel: NDArray[np.float64]) -> WalkingPlan:
+        self._settle()
         c = self.config
         om = c.omega
         levels, starts, durations, t_begin = self._zmp_nominal()
@@ -370,6 +390,7 @@ class GaitPlanner:
         """
         if not 2 <= index < len(self._placements):
             raise ValueError(f"index must be in [2, {len(self._placements)}), got {index}")
+        self._settle()
         sw = self._swings[index]
         if sw is None or not self._t_lift[index] <= t < self._t_land[index]:
             raise ValueError(f"placement {index} is not in the air at t = {t}")
@@ -390,14 +411,15 @@ class GaitPlanner:
 
     def _delay(self, first: int, shift: float, land_only: bool = False) -> None:
         """Move the lift-off (unless ``land_only`` for ``first``) and landing of placement
-        ``first`` and every later one by ``shift`` (s), their swings rebuilt for the new times."""
+        ``first`` and every later one by ``shift`` (s), their swings to be rebuilt for the new
+        times (from rest: none of them has lifted off)."""
         for j in range(first, len(self._placements)):
             if j > first or not land_only:
                 self._t_lift[j] += shift
             self._t_land[j] += shift
             sw = self._swings[j]
             if sw is not None:
-                self._swings[j] = self._swing_from_rest(j, sw.height, sw.depth)
+                self._swings[j] = _FromRest(sw.height, sw.depth)
 
     def set_single_support(self, index: int, duration: float, t: float) -> None:
         """Give placement ``index``, not lifted yet at ``t``, a single support of ``duration`` (s):
@@ -422,11 +444,13 @@ class GaitPlanner:
         if t >= self._t_land[index]:
             raise ValueError("cannot move a footstep that has already landed")
         for j in range(index, len(self._placements)):
-            self._placements[j] = self._placements[j].shifted(dx, dy)
             sw = self._swings[j]
+            if self._t_lift[j] <= t and type(sw) is _FromRest:  # (edits mark no swing in the air)
+                sw = self._swings[j] = self._swing_from_rest(j, sw.height, sw.depth)
+            self._placements[j] = self._placements[j].shifted(dx, dy)
             if sw is None:
                 continue
             if self._t_lift[j] <= t:
                 self._swings[j] = self._routed(j, sw.retarget(t, self._placements[j].pose), t)
             else:
-                self._swings[j] = self._swing_from_rest(j, sw.height, sw.depth)
+                self._swings[j] = _FromRest(sw.height, sw.depth)

@@ -145,7 +145,8 @@ class BoundedCoM:
         self._h_list = h.tolist()
         self._d_list = d
         self._s_list = s
-        self._rows: dict[str, list[list[float]]] = {}
+        # per (quantity, piece): its coefficients as floats, reversed for Horner's rule
+        self._rows: dict[tuple[str, int], list] = {}
         # Weights of the two exponentials per quantity: value = poly + a·E_u + b·E_s.
         w = 0.5 * omega
         self._exp_weights = {
@@ -211,11 +212,11 @@ class BoundedCoM:
                 raise ValueError(f"t must be >= t0 = {self.t0}, got {tf}")
             j = bisect.bisect_right(self._breaks_list, tf) - 1
             tau = tf - self._breaks_list[j]
-            rows = self._rows.get(key)
-            if rows is None:
-                rows = self._rows[key] = self._coef_arrays[key].tolist()
+            row = self._rows.get((key, j))
+            if row is None:
+                row = self._rows[key, j] = self._coef_arrays[key][j].tolist()[::-1]
             acc = 0.0
-            for c in reversed(rows[j]):
+            for c in row:
                 acc = acc * tau + c
             if wu:
                 dj = self._d_list[j]
@@ -267,13 +268,12 @@ class BoundedCoM:
         om = self._omega
         eu = self._d_list[j] * math.exp(-om * (self._h_list[j] - tau)) if self._d_list[j] else 0.0
         es = self._s_list[j] * math.exp(-om * tau)
-        rows = self._rows.get("state")
-        if rows is None:
-            rows = self._rows["state"] = np.stack(
-                [self._pos, self._vel, self._acc], axis=-1
-            ).tolist()
+        row = self._rows.get(("state", j))
+        if row is None:
+            rows = (self._pos[j].tolist(), self._vel[j].tolist(), self._acc[j].tolist())
+            row = self._rows["state", j] = list(zip(*rows, strict=True))[::-1]
         p = v = a = 0.0
-        for cp, cv, ca in reversed(rows[j]):
+        for cp, cv, ca in row:
             p = p * tau + cp
             v = v * tau + cv
             a = a * tau + ca
