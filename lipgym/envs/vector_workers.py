@@ -11,7 +11,9 @@ docs/benchmarks.md). Robot ``i`` makes exactly the transitions of robot ``i`` of
 
 Each worker is pinned to one CPU (round robin over the usable ones, where the platform allows)
 and polls its pipe for up to ``spin_s`` before it blocks, so in a rollout it catches the next
-action awake.
+action awake. A step's infos cross the pipe packed (:mod:`lipgym.envs.info_pack`: a few arrays
+and a schema sent when it changes), which the main process merges into the infos
+:func:`merge_infos` would give.
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ from gymnasium.vector.utils import batch_space
 from numpy.typing import NDArray
 
 from lipgym.envs.config import WalkEnvConfig
+from lipgym.envs.info_pack import InfoMerger, pack_infos, unpack_infos
 from lipgym.envs.vector_env import (
     check_actions,
     episode_limits,
@@ -65,6 +68,7 @@ def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float) -> None:
         conn.close()
         return
     conn.send(("ok", (env.single_observation_space, env.single_action_space, env.metadata)))
+    sent = None  # the info schema the main process has
     while True:
         try:
             cmd, arg = _recv(conn, spin_s)
@@ -72,7 +76,17 @@ def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float) -> None:
             break
         try:
             if cmd == "step":
-                out: Any = env.step(arg)
+                *out, info = env.step(arg)  # the infos packed: a few arrays to pickle
+                packed = pack_infos(info, n)
+                if packed is None:
+                    out.append(("dict", info))
+                else:
+                    schema, blocks, objects = packed
+                    if schema == sent:
+                        schema = None
+                    else:
+                        sent = schema
+                    out.append(("packed", schema, blocks, objects))
             elif cmd == "reset":
                 out = env.reset(**arg)
             elif cmd == "render":
@@ -197,6 +211,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
             self._conns.append(parent)
             self._procs.append(proc)
         self.closed = False
+        self._infos = InfoMerger(self._sizes)
         spaces = self._gather()
         obs_space, act_space, meta = spaces[0]
         self.single_observation_space = obs_space
@@ -276,8 +291,26 @@ class G1WalkWorkersVectorEnv(VectorEnv):
         rewards = np.concatenate([p[1] for p in parts])
         terminated = np.concatenate([p[2] for p in parts])
         truncated = np.concatenate([p[3] for p in parts])
-        infos = merge_infos([p[4] for p in parts], self._starts, self.num_envs)
-        return obs, rewards, terminated, truncated, infos
+        return obs, rewards, terminated, truncated, self._merge_step_infos([p[4] for p in parts])
+
+    def _merge_step_infos(self, parts: list[tuple]) -> dict[str, Any]:
+        """The step infos of the groups (each ``("packed", schema or None, blocks, objects)``
+        or ``("dict", infos)``) as one vector infos dict."""
+        if all(p[0] == "packed" for p in parts):
+            packs = self._infos.packs([p[1:] for p in parts])
+            merged = self._infos.merge(packs)
+            if merged is not None:
+                return merged
+            dicts = [unpack_infos(pk, m) for pk, m in zip(packs, self._sizes, strict=True)]
+        else:
+            dicts = []
+            for k, p in enumerate(parts):
+                if p[0] == "dict":
+                    dicts.append(p[1])
+                else:
+                    (pk,) = self._infos.packs([p[1:]], groups=[k])
+                    dicts.append(unpack_infos(pk, self._sizes[k]))
+        return merge_infos(dicts, self._starts, self.num_envs)
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:
         """One RGB frame per robot (``render_mode="rgb_array"``)."""
