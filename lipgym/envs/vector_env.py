@@ -109,30 +109,36 @@ def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any
 
 
 def _put(infos: dict[str, Any], key: str, rows: list[int], values: Any, n: int) -> None:
-    """Gymnasium's vector info layout: ``values`` (one per robot of ``rows``; a dict of such
-    recursively) into ``infos[key]`` (N rows) and its mask ``infos["_" + key]``."""
+    """Gymnasium's vector info layout: ``values`` (one per robot of ``rows``, sorted; a dict of
+    such recursively) into ``infos[key]`` (N rows) and its mask ``infos["_" + key]``."""
+    full = len(rows) == n  # every robot, in order
     if isinstance(values, dict):
         sub = infos.setdefault(key, {})
         for k, v in values.items():
             _put(sub, k, rows, v, n)
     else:
         arr = infos.get(key)
-        if arr is None:
-            if isinstance(values, list):
-                arr = np.full(n, None, dtype=object)
-            else:
-                values = np.asarray(values)
-                arr = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
-            infos[key] = arr
         if isinstance(values, list):
+            if arr is None:
+                arr = infos[key] = np.full(n, None, dtype=object)
             for i, v in zip(rows, values, strict=True):
                 arr[i] = v
         else:
-            arr[rows] = values
+            values = np.asarray(values)
+            if arr is None and full and values.shape[:1] == (n,):
+                infos[key] = values.copy()
+            else:
+                if arr is None:
+                    arr = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
+                    infos[key] = arr
+                arr[slice(None) if full else rows] = values
     mask = infos.get(f"_{key}")
+    if mask is None and full:
+        infos[f"_{key}"] = np.ones(n, dtype=bool)
+        return
     if mask is None:
         mask = infos[f"_{key}"] = np.zeros(n, dtype=bool)
-    mask[rows] = True
+    mask[slice(None) if full else rows] = True
 
 
 def _select(infos: dict[str, Any], rows: NDArray[np.bool_]) -> dict[str, Any]:
