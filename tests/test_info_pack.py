@@ -135,3 +135,35 @@ def test_infos_that_are_not_arrays_of_the_group_are_not_packed():
         assert "before their schema" in str(exc)
     else:
         raise AssertionError("a pack without a known schema was accepted")
+
+
+def test_a_schema_sent_in_a_failed_step_is_kept(monkeypatch):
+    """A worker whose step succeeds while another's fails has sent its schema; the next step
+    sends None for it, and the main process still unpacks its infos."""
+    from lipgym.envs.vector_workers import G1WalkWorkersVectorEnv
+
+    step = G1WalkVectorEnv.step
+
+    def failing_once(self, actions):
+        if self.num_envs == 3 and not getattr(self, "_failed", False):
+            self._failed = True
+            raise RuntimeError("a failure of this worker's first step")
+        return step(self, actions)
+
+    monkeypatch.setattr(G1WalkVectorEnv, "step", failing_once)  # the forked workers inherit it
+    env = G1WalkWorkersVectorEnv(5, num_workers=2)
+    try:
+        env.reset(seed=0)
+        zero = np.zeros(env.action_space.shape, dtype=np.float32)
+        try:
+            env.step(zero)
+        except RuntimeError as exc:
+            assert "first step" in str(exc)
+        else:
+            raise AssertionError("the worker's failure was not raised")
+        info = env.step(zero)[4]
+        dt = 0.02  # the env step (s)
+        np.testing.assert_allclose(info["time"][:3] + dt, info["time"][3:].mean(), atol=1e-9)
+        assert info["_time"].all() and info["reward_terms"]["_alive"].all()
+    finally:
+        env.close()

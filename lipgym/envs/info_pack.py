@@ -137,12 +137,18 @@ class InfoMerger:
         self.n = sum(self.sizes)
         self._schemas: list[tuple[Leaf, ...] | None] = [None] * len(self.sizes)
         self._plan: list | None = None  # of the schema every group shares; None: they differ
+        self._dirty = False
+
+    def note(self, k: int, schema: tuple[Leaf, ...]) -> None:
+        """Remember group ``k``'s new ``schema`` (call it for every reply that carries one, even
+        one a failed step discards: the group sends None from then on)."""
+        if schema != self._schemas[k]:
+            self._schemas[k], self._dirty = schema, True
 
     def packs(self, parts: list[tuple], groups: list[int] | None = None) -> list[Packed]:
         """The ``(schema or None, blocks, objects)`` of the groups ``groups`` (default: all, in
         order) with each schema filled in from the group's last one."""
         out = []
-        changed = False
         for k, (schema, blocks, objects) in zip(
             range(len(parts)) if groups is None else groups, parts, strict=True
         ):
@@ -150,13 +156,14 @@ class InfoMerger:
                 schema = self._schemas[k]
                 if schema is None:
                     raise RuntimeError(f"worker {k} sent packed infos before their schema")
-            elif schema != self._schemas[k]:
-                self._schemas[k], changed = schema, True
+            else:
+                self.note(k, schema)
             out.append((schema, blocks, objects))
-        if changed:
+        if self._dirty:
             first = self._schemas[0]
             same = first is not None and all(s == first for s in self._schemas[1:])
             self._plan = _plan(first) if same else None  # type: ignore[arg-type]
+            self._dirty = False
         return out
 
     def merge(self, packs: list[Packed]) -> dict[str, Any] | None:

@@ -221,7 +221,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
         self.metadata = {**meta, "autoreset_mode": mode}
         self.action_size = int(act_space.shape[0])
 
-    def _gather(self) -> list[Any]:
+    def _gather(self, cmd: str | None = None) -> list[Any]:
         out, error = [], None
         for k, conn in enumerate(self._conns):
             try:
@@ -230,6 +230,8 @@ class G1WalkWorkersVectorEnv(VectorEnv):
                 status, value = "error", self._died(k)
             if status == "error":
                 error = error or value
+            elif cmd == "step" and value[4][0] == "packed" and value[4][1] is not None:
+                self._infos.note(k, value[4][1])  # kept even if another worker failed
             out.append(value)
         if error is not None:
             raise RuntimeError(f"a vector env worker failed:\n{error}")
@@ -246,7 +248,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
                 conn.send((cmd, arg))
             except (BrokenPipeError, ConnectionResetError):
                 raise RuntimeError(f"a vector env worker failed:\n{self._died(k)}") from None
-        return self._gather()
+        return self._gather(cmd)
 
     def _split(self, x: NDArray) -> list[NDArray]:
         return [x[s : s + m] for s, m in zip(self._starts, self._sizes, strict=True)]
