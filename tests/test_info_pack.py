@@ -167,3 +167,20 @@ def test_a_schema_sent_in_a_failed_step_is_kept(monkeypatch):
         assert info["_time"].all() and info["reward_terms"]["_alive"].all()
     finally:
         env.close()
+
+
+def test_groups_sending_dicts_and_packs_merge_as_merge_infos():
+    """A group whose infos cannot be packed sends them as they are; beside a packed group the
+    worker env's merge is merge_infos' of the two."""
+    from lipgym.envs.vector_workers import G1WalkWorkersVectorEnv
+
+    a = {"x": np.arange(2.0), "_x": np.ones(2, dtype=bool), "terms": {}}
+    b = {"x": np.arange(3.0), "_x": np.ones(3, dtype=bool), "y": np.ones((3, 2))}
+    assert pack_infos(a, 2) is None
+    env = G1WalkWorkersVectorEnv.__new__(G1WalkWorkersVectorEnv)
+    env._sizes, env._starts, env.num_envs, env._infos = [2, 3], [0, 2], 5, InfoMerger([2, 3])
+    merged = env._merge_step_infos([("dict", a), ("packed", *_piped(pack_infos(b, 3)))])
+    expected = merge_infos([a, b], [0, 2], 5)
+    assert sorted(merged) == sorted(expected)
+    for key in expected:
+        _same_value(merged[key], expected[key])

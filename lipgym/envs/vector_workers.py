@@ -298,20 +298,17 @@ class G1WalkWorkersVectorEnv(VectorEnv):
     def _merge_step_infos(self, parts: list[tuple]) -> dict[str, Any]:
         """The step infos of the groups (each ``("packed", schema or None, blocks, objects)``
         or ``("dict", infos)``) as one vector infos dict."""
-        if all(p[0] == "packed" for p in parts):
-            packs = self._infos.packs([p[1:] for p in parts])
-            merged = self._infos.merge(packs)
+        packed = [k for k, p in enumerate(parts) if p[0] == "packed"]
+        packs = self._infos.packs([parts[k][1:] for k in packed], packed)
+        filled = dict(zip(packed, packs, strict=True))
+        if len(packed) == len(parts):
+            merged = self._infos.merge(list(filled.values()))
             if merged is not None:
                 return merged
-            dicts = [unpack_infos(pk, m) for pk, m in zip(packs, self._sizes, strict=True)]
-        else:
-            dicts = []
-            for k, p in enumerate(parts):
-                if p[0] == "dict":
-                    dicts.append(p[1])
-                else:
-                    (pk,) = self._infos.packs([p[1:]], groups=[k])
-                    dicts.append(unpack_infos(pk, self._sizes[k]))
+        dicts = [
+            unpack_infos(filled[k], m) if k in filled else p[1]
+            for k, (p, m) in enumerate(zip(parts, self._sizes, strict=True))
+        ]
         return merge_infos(dicts, self._starts, self.num_envs)
 
     def render(self) -> tuple[NDArray[np.uint8], ...] | None:

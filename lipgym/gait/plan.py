@@ -445,8 +445,8 @@ class GaitPlanner:
             raise ValueError("cannot move a footstep that has already landed")
         for j in range(index, len(self._placements)):
             sw = self._swings[j]
-            if self._t_lift[j] <= t and type(sw) is _FromRest:  # (edits mark no swing in the air)
-                sw = self._swings[j] = self._swing_from_rest(j, sw.height, sw.depth)
+            if self._t_lift[j] <= t and type(sw) is _FromRest:  # marked before it lifted off,
+                sw = self._swings[j] = self._swing_from_rest(j, sw.height, sw.depth)  # no replan
             self._placements[j] = self._placements[j].shifted(dx, dy)
             if sw is None:
                 continue
