@@ -142,6 +142,33 @@ def test_taylor_shift(c, d, x):
     assert lhs == pytest.approx(rhs, abs=1e-9)
 
 
+@given(
+    st.lists(
+        st.lists(st.floats(-1e3, 1e3) | st.sampled_from([0.0, -0.0]), min_size=6, max_size=6),
+        min_size=1,
+        max_size=8,
+    ),
+    st.data(),
+    st.integers(1, 6),
+)
+def test_taylor_shift_sums_in_a_fixed_order(rows, data, n_k):
+    """Every coefficient is ``(C(k, m) d^(k−m)) c_k`` summed over k = m, m+1, … from +0.0,
+    bit for bit: the order the plans' bits (and the env's transitions) depend on. (The powers
+    ``d^j`` are NumPy's, whose ``power`` may differ from ``math.pow`` in the last bit.)"""
+    from math import comb
+
+    c = np.array(rows)[:, :n_k]
+    d = np.array(data.draw(st.lists(st.floats(-2, 2), min_size=len(c), max_size=len(c))))
+    powers = d[:, None] ** np.arange(n_k)
+    out = taylor_shift(c, d)
+    for r in range(len(c)):
+        for m in range(n_k):
+            want = 0.0
+            for k in range(m, n_k):
+                want += (comb(k, m) * float(powers[r, k - m])) * float(c[r, k])
+            assert np.float64(want).tobytes() == out[r, m].tobytes(), (r, m, want, out[r, m])
+
+
 @given(piecewise_polynomials())
 def test_refine_keeps_values(p):
     extra = p.t0 + np.array([0.123, 0.777, 2.5])

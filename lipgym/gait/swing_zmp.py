@@ -33,9 +33,13 @@ from lipgym.lip.polynomial import taylor_shift
 __all__ = ["swing_zmp_term"]
 
 
+#: d²/dτ² of τ^k, k = 2…5, as the factor on c_k
+_ACCEL_FACTORS = np.array([[2.0], [6.0], [12.0], [20.0]])
+
+
 def _accel_rows(c: np.ndarray) -> np.ndarray:
     """(4, 3) acceleration coefficients (local time, lowest degree first) of quintic ``c``."""
-    return np.stack([2 * c[2], 6 * c[3], 12 * c[4], 20 * c[5]])
+    return c[2:6] * _ACCEL_FACTORS
 
 
 def swing_zmp_term(

@@ -342,7 +342,7 @@ class PiecewisePolynomial:
             )
         if self._breaks_list == other._breaks_list:
             return self, other
-        union = np.union1d(self._breaks, other._breaks)
+        union = np.array(sorted(set(self._breaks_list).union(other._breaks_list)))
         return self._refined(union), other._refined(union)
 
     def __add__(self, other: object) -> PiecewisePolynomial:

@@ -44,13 +44,14 @@ def taylor_shift(coeffs: NDArray[np.float64], shift: NDArray[np.float64]) -> NDA
     coeffs = np.atleast_2d(np.asarray(coeffs, dtype=float))
     shift = np.broadcast_to(np.asarray(shift, dtype=float), (coeffs.shape[0],))
     n_k = coeffs.shape[1]
-    out = np.zeros_like(coeffs)
+    binom, exponents = _shift_tables(n_k)
     powers = shift[:, None] ** np.arange(n_k)[None, :]
-    binom = _binomials(n_k)
-    # term (k, m) = C(k, m) d^(k−m) c_k, added to c'_m for k = m, m+1, … in that order: one
-    # vector operation per k for all m <= k
-    for k in range(n_k):
-        out[:, : k + 1] += binom[k, : k + 1] * powers[:, k::-1] * coeffs[:, k : k + 1]
+    # terms[:, k, m] = C(k, m) d^(k−m) c_k (zero for m > k), all at once; added to c'_m for
+    # k = 0, 1, … in that order, from +0.0
+    terms = binom * powers[:, exponents] * coeffs[:, :, None]
+    out = terms[:, 0] + 0.0
+    for k in range(1, n_k):
+        out += terms[:, k]
     return out
 
 
@@ -60,6 +61,17 @@ def _binomials(n: int) -> NDArray[np.float64]:
     b = np.array([[comb(k, m) for m in range(n)] for k in range(n)], dtype=float)
     b.setflags(write=False)
     return b
+
+
+@functools.lru_cache(maxsize=16)
+def _shift_tables(n: int) -> tuple[NDArray[np.float64], NDArray[np.intp]]:
+    """:func:`taylor_shift`'s tables for ``n`` coefficients: ``C(k, m)`` (1, n, n) and the power
+    of the shift each term takes, ``k − m`` (0 where ``C(k, m)`` is zero), (n, n); read-only."""
+    k, m = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    binom = _binomials(n)[None]
+    exponents = np.maximum(k - m, 0)
+    exponents.setflags(write=False)
+    return binom, exponents
 
 
 def _as_rows(coeffs: ArrayLike | Sequence[Sequence[float]]) -> list[list[float]]:
