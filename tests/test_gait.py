@@ -341,3 +341,37 @@ def test_swing_position_is_the_state_position():
     for t in np.linspace(1.1, 1.4, 31):
         np.testing.assert_array_equal(sw.position(t), sw.state(t)[0])
     np.testing.assert_allclose(sw.target, [0.3, 0.12, 0.2], atol=1e-12)
+
+
+def test_swing_queries_are_the_array_horner_bit_for_bit():
+    """Position, state and target evaluate the quintic per component in plain floats: the bits
+    of Horner's rule on the (6, 3) coefficient array, which the plans depend on."""
+
+    def horner(c, tau):
+        p, v, a = c[5], 5 * c[5], 20 * c[5]
+        for k in (4, 3, 2, 1, 0):
+            p = p * tau + c[k]
+        for k in (4, 3, 2, 1):
+            v = v * tau + k * c[k]
+        for k in (4, 3, 2):
+            a = a * tau + k * (k - 1) * c[k]
+        return p, v, a
+
+    rng = np.random.default_rng(7)
+    for _ in range(50):
+        start, target = rng.uniform(-1, 1, 3), rng.uniform(-1, 1, 3)
+        t_lift = float(rng.uniform(0, 5))
+        t_land = t_lift + float(rng.uniform(0.2, 0.6))
+        sw = SwingTrajectory.between(start, target, t_lift, t_land, 0.08, 0.01)
+        t_via = t_lift + 0.5 * (t_land - t_lift)
+        via = sw.through(t_lift + 0.01, rng.uniform(-1, 1, 3), t_via, rng.uniform(-1, 1, 3), target)
+        for s in (sw, via):
+            for t in np.linspace(s.t_lift, s.t_land, 9)[:-1]:
+                c, t0 = (s.via_xy_yaw, s.t_via) if t >= s.t_via else (s.xy_yaw, s.t_lift)
+                want = horner(c, t - t0)
+                got = s.state(t)
+                for w, g in zip(want, got, strict=True):
+                    assert w.tobytes() == g.tobytes()
+                assert s.position(t).tobytes() == want[0].tobytes()
+            c, t0 = (s.via_xy_yaw, s.t_via) if s.via_xy_yaw is not None else (s.xy_yaw, s.t_lift)
+            assert s.target.tobytes() == horner(c, s.t_land - t0)[0].tobytes()

@@ -77,25 +77,37 @@ def _quintic_rows(p0, v0, a0, p1, T: float, v1) -> NDArray[np.float64]:
     return np.array(out).T.copy()
 
 
-def _position(c: NDArray[np.float64], tau: float) -> NDArray[np.float64]:
-    """The position part of :func:`_poly` (the same operations)."""
-    p = c[5]
-    for k in (4, 3, 2, 1, 0):
-        p = p * tau + c[k]
-    return p
+def _position(rows: list[list[float]], tau: float) -> NDArray[np.float64]:
+    """(3,) position at local time ``tau`` of the quintic whose coefficient rows (one list per
+    component, lowest degree first) are ``rows``: Horner's rule in plain floats (the operations
+    of the array form, per component: the same bits)."""
+    out = []
+    for c in rows:
+        p = c[5]
+        for k in (4, 3, 2, 1, 0):
+            p = p * tau + c[k]
+        out.append(p)
+    return np.array(out)
 
 
-def _poly(c: NDArray[np.float64], tau: float) -> tuple[NDArray[np.float64], ...]:
-    p = c[5]
-    v = 5 * c[5]
-    a = 20 * c[5]
-    for k in (4, 3, 2, 1, 0):
-        p = p * tau + c[k]
-    for k in (4, 3, 2, 1):
-        v = v * tau + k * c[k]
-    for k in (4, 3, 2):
-        a = a * tau + k * (k - 1) * c[k]
-    return p, v, a
+def _poly(rows: list[list[float]], tau: float) -> tuple[NDArray[np.float64], ...]:
+    """(position, velocity, acceleration), each (d,), at local time ``tau`` of the quintic
+    with coefficient rows ``rows`` (as :func:`_position`)."""
+    ps, vs, accs = [], [], []
+    for c in rows:
+        p = c[5]
+        v = 5 * c[5]
+        a = 20 * c[5]
+        for k in (4, 3, 2, 1, 0):
+            p = p * tau + c[k]
+        for k in (4, 3, 2, 1):
+            v = v * tau + k * c[k]
+        for k in (4, 3, 2):
+            a = a * tau + k * (k - 1) * c[k]
+        ps.append(p)
+        vs.append(v)
+        accs.append(a)
+    return np.array(ps), np.array(vs), np.array(accs)
 
 
 @dataclass(frozen=True, eq=False)
@@ -168,11 +180,26 @@ class SwingTrajectory:
             c2,
         )
 
+    def _coeff_rows(self, via: bool) -> list[list[float]]:
+        """The (x, y, yaw) quintic's coefficients as one list of floats per component, of the
+        via piece or of the first, converted once."""
+        if via:
+            rows = self._via_rows
+            if rows is None:
+                rows = self.via_xy_yaw.T.tolist()
+                object.__setattr__(self, "_via_rows", rows)
+        else:
+            rows = self._rows
+            if rows is None:
+                rows = self.xy_yaw.T.tolist()
+                object.__setattr__(self, "_rows", rows)
+        return rows
+
     def state(self, t: float) -> tuple[NDArray[np.float64], ...]:
         """(x, y, yaw), their rates and accelerations at ``t`` inside the swing."""
         if self.via_xy_yaw is not None and t >= self.t_via:
-            return _poly(self.via_xy_yaw, t - self.t_via)
-        return _poly(self.xy_yaw, t - self.t_lift)
+            return _poly(self._coeff_rows(True), t - self.t_via)
+        return _poly(self._coeff_rows(False), t - self.t_lift)
 
     def retarget(self, t: float, target: ArrayLike) -> SwingTrajectory:
         """Same swing from its state at ``t`` to a new ``target`` (C² in x, y, yaw)."""
@@ -201,7 +228,7 @@ class SwingTrajectory:
     def _height(self, t: float) -> tuple[float, float, float]:
         """Height (m) and its first two time derivatives at ``t`` inside the swing."""
         if self.z_quintic is not None:
-            p, v, a = _poly(self.z_quintic[:, None], t - self.t_z0)
+            p, v, a = _poly([self.z_quintic.tolist()], t - self.t_z0)
             return float(p[0]), float(v[0]), float(a[0])
         T = self.t_land - self.t_z0
         u = (t - self.t_z0) / T
@@ -215,32 +242,24 @@ class SwingTrajectory:
     def position(self, t: float) -> NDArray[np.float64]:
         """(x, y, yaw) at ``t`` inside the swing (what :meth:`state` gives first)."""
         if self.via_xy_yaw is not None and t >= self.t_via:
-            return _position(self.via_xy_yaw, t - self.t_via)
-        return _position(self.xy_yaw, t - self.t_lift)
+            return _position(self._coeff_rows(True), t - self.t_via)
+        return _position(self._coeff_rows(False), t - self.t_lift)
 
     @property
     def target(self) -> NDArray[np.float64]:
         """Landing (x, y, yaw)."""
         if self.via_xy_yaw is not None:
-            return _position(self.via_xy_yaw, self.t_land - self.t_via)
-        return _position(self.xy_yaw, self.t_land - self.t_lift)
+            return _position(self._coeff_rows(True), self.t_land - self.t_via)
+        return _position(self._coeff_rows(False), self.t_land - self.t_lift)
 
     def evaluate(self, t: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """``(pose, rate)``: (x, y, z, yaw) and their time derivatives at ``t`` (clamped)."""
         tc = min(max(float(t), self.t_lift), self.t_land)
         inside = self.t_lift <= t <= self.t_land
         if tc >= self.t_via:
-            tau = tc - self.t_via
-            rows = self._via_rows
-            if rows is None:
-                rows = self.via_xy_yaw.T.tolist()
-                object.__setattr__(self, "_via_rows", rows)
+            tau, rows = tc - self.t_via, self._coeff_rows(True)
         else:
-            tau = tc - self.t_lift
-            rows = self._rows
-            if rows is None:
-                rows = self.xy_yaw.T.tolist()
-                object.__setattr__(self, "_rows", rows)
+            tau, rows = tc - self.t_lift, self._coeff_rows(False)
         pos, vel = [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]
         for k, c in enumerate(rows):  # plain-float Horner: this runs every control tick
             p = c[5]
