@@ -2,7 +2,8 @@
 
     python benchmarks/bench_train.py [--steps 8192] [--rounds 2] [--env lipgym/G1WalkPush-v0]
 
-Trains PPO with ``agents/ppo.yml``'s hyperparameters (one torch thread, as ``train.py``) for
+Trains PPO with ``agents/ppo.yml``'s hyperparameters (as ``train.py``: one torch thread in the
+rollouts, the usable CPUs in the updates between them) for
 ``--steps`` env steps from scratch, once per round for each setup, side by side in one run:
 ``DummyVecEnv`` of 4 (one process), SB3's ``SubprocVecEnv`` of 2, and
 ``agents.training.vec_env.PinnedSubprocVecEnv`` of 2 with blocking and with polling workers, and
@@ -19,8 +20,10 @@ import time
 import numpy as np
 
 import lipgym  # noqa: F401  (registers the ids)
+from agents.training.callbacks import UpdateThreadsCallback
 from agents.training.hyperparams import load_hyperparams
 from agents.training.vec_env import make_vec_env
+from lipgym.envs.vector_env import usable_cpus
 
 SETUPS = (
     ("DummyVecEnv of 4 (one process)", "dummy", 4, {}),
@@ -50,18 +53,21 @@ def _venv(env_id: str, kind: str, n: int, kwargs: dict):
     return make_vec_env(env_id, n, 0, subproc=kind == "pinned", **kwargs)
 
 
-def train_steps_per_s(env_id: str, kind: str, n: int, kwargs: dict, steps: int) -> float:
+def train_steps_per_s(
+    env_id: str, kind: str, n: int, kwargs: dict, steps: int, update_threads: int
+) -> float:
     import torch
     from stable_baselines3 import PPO
     from stable_baselines3.common.vec_env import VecNormalize
 
     torch.set_num_threads(1)
     hp = load_hyperparams("ppo", env_id)
+    threads = UpdateThreadsCallback(1, update_threads)
     venv = VecNormalize(_venv(env_id, kind, n, kwargs), **(hp.get("normalize") or {}))
     try:
         model = PPO(hp["policy"], venv, seed=0, device="cpu", verbose=0, **hp["algo_kwargs"])
         tic = time.perf_counter()
-        model.learn(steps)
+        model.learn(steps, callback=threads)
         return model.num_timesteps / (time.perf_counter() - tic)
     finally:
         venv.close()
@@ -72,21 +78,41 @@ def main(argv: list[str] | None = None) -> dict:
     p.add_argument("--env", default="lipgym/G1WalkPush-v0")
     p.add_argument("--steps", type=int, default=8192, help="env steps per training (≥ 4096)")
     p.add_argument("--rounds", type=int, default=2)
+    p.add_argument(
+        "--update-threads",
+        type=int,
+        default=None,
+        help="torch threads in the updates (default: the usable CPUs, as train.py)",
+    )
     args = p.parse_args(argv)
+    update_threads = args.update_threads or usable_cpus()
+    if not 1 <= update_threads <= 256:
+        raise ValueError(f"--update-threads must be in [1, 256], got {update_threads}")
     if args.steps < 4096:
         raise ValueError(f"--steps must be >= 4096 (one rollout of 4 envs), got {args.steps}")
     runs: dict[str, list[float]] = {name: [] for name, *_ in SETUPS}
     for r in range(args.rounds):
         for name, kind, n, kwargs in SETUPS:
-            runs[name].append(train_steps_per_s(args.env, kind, n, kwargs, args.steps))
+            runs[name].append(
+                train_steps_per_s(args.env, kind, n, kwargs, args.steps, update_threads)
+            )
             print(f"round {r + 1}: {name}: {runs[name][-1]:.0f} steps/s", flush=True)
     med = {k: float(np.median(v)) for k, v in runs.items()}
     base = med[SETUPS[0][0]]
-    print(f"\n{args.env}, PPO (agents/ppo.yml), {args.steps} steps, median of {args.rounds}")
+    print(
+        f"\n{args.env}, PPO (agents/ppo.yml), {args.steps} steps, median of {args.rounds}, "
+        f"{update_threads} update thread(s)"
+    )
     print(f"{'setup':<58}{'steps/s':>9}{'vs dummy':>10}")
     for name, value in med.items():
         print(f"{name:<58}{value:>9.0f}{value / base:>9.2f}×")
-    return {"env": args.env, "steps": args.steps, "rounds": runs}
+    default = SETUPS[-1][0]
+    subproc = {
+        k: v for (k, kind, *_), v in zip(SETUPS, med.values(), strict=True) if kind != "batched"
+    }
+    best = max(subproc, key=subproc.get)
+    print(f"train.py's default / the fastest other ({best}): {med[default] / subproc[best]:.2f}×")
+    return {"env": args.env, "steps": args.steps, "rounds": runs, "update_threads": update_threads}
 
 
 if __name__ == "__main__":

@@ -324,11 +324,49 @@ def test_bad_training_options_exit_2(capsys):
         (["--env-kwargs", '{"residual_scale": '], "not valid JSON"),
         (["--n-envs", "0"], "integer in [1, 256]"),
         (["--env", "lipgym/NoSuchEnv-v0"], "--env"),
+        (["--update-threads", "0"], "integer in [1, 256]"),
     ):
         with pytest.raises(SystemExit) as exc:
             train_cli.main(argv)
         assert exc.value.code == 2
         assert words in capsys.readouterr().err, argv
+
+
+def test_updates_run_on_their_own_threads_and_rollouts_on_one():
+    """UpdateThreadsCallback: the rollouts (env steps, policy calls) on ``rollout_threads``,
+    the gradient updates on ``update_threads``, and ``rollout_threads`` again at the end."""
+    import torch
+    from stable_baselines3 import PPO
+    from stable_baselines3.common.env_util import make_vec_env as sb3_make_vec_env
+
+    from agents.training.callbacks import UpdateThreadsCallback
+
+    seen = {"step": set(), "train": set()}
+
+    class Recorder(gym.Wrapper):
+        def step(self, action):
+            seen["step"].add(torch.get_num_threads())
+            return super().step(action)
+
+    before = torch.get_num_threads()
+    try:
+        venv = sb3_make_vec_env("CartPole-v1", n_envs=2, seed=0, wrapper_class=Recorder)
+        model = PPO("MlpPolicy", venv, n_steps=32, batch_size=32, n_epochs=1, seed=0)
+        train = model.train
+
+        def recorded_train():
+            seen["train"].add(torch.get_num_threads())
+            train()
+
+        model.train = recorded_train
+        model.learn(192, callback=UpdateThreadsCallback(1, 2))
+        assert seen == {"step": {1}, "train": {2}}
+        assert torch.get_num_threads() == 1
+    finally:
+        torch.set_num_threads(before)
+    for bad in (0, 257, 1.5):
+        with pytest.raises(ValueError, match="update_threads must be an int in"):
+            UpdateThreadsCallback(1, bad)
 
 
 def test_push_trace_records_the_push_and_the_touchdowns(trained_run, tmp_path):

@@ -1,4 +1,5 @@
-"""SB3 callbacks for lipgym training: atomic checkpoints and walking metrics in TensorBoard."""
+"""SB3 callbacks for lipgym training: atomic checkpoints, walking metrics in TensorBoard, and
+torch threads by phase."""
 
 from __future__ import annotations
 
@@ -14,6 +15,7 @@ __all__ = [
     "AtomicCheckpointCallback",
     "FixedSeedEvalCallback",
     "SaveVecNormalizeCallback",
+    "UpdateThreadsCallback",
     "WalkMetricsCallback",
 ]
 
@@ -123,6 +125,49 @@ class AtomicCheckpointCallback(BaseCallback):
             if self.verbose:
                 print(f"checkpoint {path}")
         return True
+
+
+class UpdateThreadsCallback(BaseCallback):
+    """Torch CPU threads by phase: ``rollout_threads`` while the envs step (the env processes
+    need the cores), ``update_threads`` for the gradient updates between rollouts (the env
+    processes wait then). Restores ``rollout_threads`` when training ends.
+
+    The thread count changes speed, not results, where torch's CPU kernels split work without
+    reordering sums: PPO's MLP updates on this project's torch build gave the same parameters,
+    bit for bit, with 1 and 2 update threads (docs/benchmarks.md, training throughput).
+    """
+
+    def __init__(self, rollout_threads: int = 1, update_threads: int = 1) -> None:
+        super().__init__(0)
+        for name, value in (
+            ("rollout_threads", rollout_threads),
+            ("update_threads", update_threads),
+        ):
+            if not (isinstance(value, int) and 1 <= value <= 256):
+                raise ValueError(f"{name} must be an int in [1, 256], got {value!r}")
+        self.rollout_threads = rollout_threads
+        self.update_threads = update_threads
+
+    def _set(self, n: int) -> None:
+        import torch
+
+        if torch.get_num_threads() != n:
+            torch.set_num_threads(n)
+
+    def _on_training_start(self) -> None:
+        self._set(self.rollout_threads)
+
+    def _on_rollout_start(self) -> None:
+        self._set(self.rollout_threads)
+
+    def _on_rollout_end(self) -> None:
+        self._set(self.update_threads)
+
+    def _on_step(self) -> bool:
+        return True
+
+    def _on_training_end(self) -> None:
+        self._set(self.rollout_threads)
 
 
 class SaveVecNormalizeCallback(BaseCallback):

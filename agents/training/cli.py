@@ -39,6 +39,7 @@ from agents.training.callbacks import (
     AtomicCheckpointCallback,
     FixedSeedEvalCallback,
     SaveVecNormalizeCallback,
+    UpdateThreadsCallback,
     WalkMetricsCallback,
 )
 from agents.training.checkpoints import (
@@ -65,6 +66,7 @@ from agents.training.vec_env import DEFAULT_SPIN_S, VEC_ENV_KINDS, make_vec_env
 from agents.versions import versions
 from lipgym.control import preset_name
 from lipgym.envs import make_config
+from lipgym.envs.vector_env import usable_cpus
 from lipgym.errors import CheckpointError
 
 #: envs of a run unless --n-envs says otherwise: a batch of 16 robots on the batched vector env
@@ -209,7 +211,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--torch-threads",
         type=bounded_int(1, 256, "threads"),
         default=1,
-        help="torch CPU threads (default 1: the env processes need the cores)",
+        help="torch CPU threads while the envs step (default 1: the env processes need the cores)",
+    )
+    p.add_argument(
+        "--update-threads",
+        type=bounded_int(1, 256, "threads"),
+        default=None,
+        help="torch CPU threads for the gradient updates between rollouts, while the env "
+        "processes wait (default: the usable CPUs)",
     )
     return p
 
@@ -245,6 +254,7 @@ def main(argv: list[str] | None = None) -> Path:
     import torch
 
     torch.set_num_threads(args.torch_threads)
+    update_threads = args.update_threads or usable_cpus()
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 
@@ -385,6 +395,7 @@ def main(argv: list[str] | None = None) -> Path:
                 verbose=0,
             ),
             WalkMetricsCallback(),
+            UpdateThreadsCallback(args.torch_threads, update_threads),
         ]
     )
     remaining = max(0, total - model.num_timesteps)
