@@ -9,7 +9,9 @@ rollouts, the usable CPUs in the updates between them) for
 ``agents.training.vec_env.PinnedSubprocVecEnv`` of 2 with blocking and with polling workers, and
 of 4, and lipgym's batched vector env (``train.py``'s default) of 4 and of 16 robots on 2
 worker processes. Prints the median steps/s of each setup and its ratio to the
-``DummyVecEnv``.
+``DummyVecEnv``, then ``train.py``'s default against the fastest other setup and against the
+pinned polling env of 2 round by round (the setups of one round run minutes apart, so on a
+machine whose speed drifts the median of those paired ratios is the steadier figure).
 """
 
 from __future__ import annotations
@@ -34,6 +36,10 @@ SETUPS = (
     ("batched vector env of 4, 2 workers", "batched", 4, {"num_workers": 2}),
     ("batched vector env of 16, 2 workers (train.py default)", "batched", 16, {"num_workers": 2}),
 )
+
+
+#: the setup the goal's 735 env steps/s was measured on
+POLLING_2 = SETUPS[3][0]
 
 
 def _venv(env_id: str, kind: str, n: int, kwargs: dict):
@@ -107,11 +113,19 @@ def main(argv: list[str] | None = None) -> dict:
     for name, value in med.items():
         print(f"{name:<58}{value:>9.0f}{value / base:>9.2f}×")
     default = SETUPS[-1][0]
-    subproc = {
-        k: v for (k, kind, *_), v in zip(SETUPS, med.values(), strict=True) if kind != "batched"
-    }
-    best = max(subproc, key=subproc.get)
-    print(f"train.py's default / the fastest other ({best}): {med[default] / subproc[best]:.2f}×")
+    others = [name for name, kind, *_ in SETUPS if kind != "batched"]
+    best = max(others, key=med.get)
+    print(f"train.py's default / the fastest other ({best}): {med[default] / med[best]:.2f}×")
+    # paired by round (the setups of a round ran minutes apart, those of two rounds further):
+    # on a machine whose speed drifts, the median of these is the steadier figure
+    for label, pick in (
+        ("the fastest other setup of the round", lambda r: max(runs[k][r] for k in others)),
+        (POLLING_2, lambda r: runs[POLLING_2][r]),
+    ):
+        ratios = [runs[default][r] / pick(r) for r in range(args.rounds)]
+        listed = ", ".join(f"{x:.2f}×" for x in ratios)
+        mid = float(np.median(ratios))
+        print(f"per round, train.py's default / {label}: {listed} (median {mid:.2f}×)")
     return {"env": args.env, "steps": args.steps, "rounds": runs, "update_threads": update_threads}
 
 
