@@ -169,6 +169,17 @@ def test_taylor_shift_sums_in_a_fixed_order(rows, data, n_k):
             assert np.float64(want).tobytes() == out[r, m].tobytes(), (r, m, want, out[r, m])
 
 
+@given(piecewise_polynomials(), piecewise_polynomials(), st.floats(-3, 3))
+def test_difference_and_scaling_are_the_sum_and_product_bit_for_bit(a, b, k):
+    """``a - b`` is ``a + (-b)`` and ``a * k`` the coefficients times k, to the bit (the plans
+    are built with both)."""
+    b = PiecewisePolynomial(np.concatenate([[a.t0], b.breaks[1:] - b.t0 + a.t0]), b.coeffs)
+    d, s = a - b, a + (-b)
+    assert d.breaks.tobytes() == s.breaks.tobytes()
+    assert d.coeffs.tobytes() == s.coeffs.tobytes()
+    assert (a * k).coeffs.tobytes() == (a.coeffs * k).tobytes()
+
+
 @given(piecewise_polynomials())
 def test_refine_keeps_values(p):
     extra = p.t0 + np.array([0.123, 0.777, 2.5])

@@ -367,7 +367,15 @@ class PiecewisePolynomial:
 
     def __sub__(self, other: object) -> PiecewisePolynomial:
         if isinstance(other, PiecewisePolynomial):
-            return self + (-other)
+            # self + (−other) without building −other: x − y is x + (−y), and refining −other
+            # gives −(refined other) exactly (zeros aside, which the sum below absorbs alike)
+            a, b = self._aligned(other)
+            n_k = max(a._coeffs.shape[1], b._coeffs.shape[1])
+            c = np.zeros((a.n_pieces, n_k))
+            c[:, : a._coeffs.shape[1]] += a._coeffs
+            c[:, : b._coeffs.shape[1]] -= b._coeffs
+            _finite("coeffs", c)
+            return PiecewisePolynomial._trusted(a._breaks, c)
         if isinstance(other, int | float | np.floating | np.integer):
             return self + (-float(other))
         return NotImplemented
@@ -379,7 +387,9 @@ class PiecewisePolynomial:
         if isinstance(other, int | float | np.floating | np.integer):
             if not np.isfinite(other):
                 raise ValueError("scale factor must be finite")
-            return PiecewisePolynomial(self._breaks, self._coeffs * float(other))
+            c = self._coeffs * float(other)
+            _finite("coeffs", c)  # a product of finite numbers can overflow
+            return PiecewisePolynomial._trusted(self._breaks, c)
         if not isinstance(other, PiecewisePolynomial):
             return NotImplemented
         a, b = self._aligned(other)
