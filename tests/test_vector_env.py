@@ -286,11 +286,61 @@ def test_sb3_adapter_gives_the_episodes_of_dummy_vec_env(robot):
         VectorEnvAdapter(_vec(robot, 1))
 
 
-def test_worker_processes_make_the_same_transitions(robot):
+@pytest.mark.parametrize(
+    "mode", [AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP, AutoresetMode.DISABLED]
+)
+def test_first_tick_run_ahead_keeps_the_transitions(robot, mode):
+    """run_first_tick_ahead() between steps (as a worker runs it while the policy acts) gives
+    the same transitions bit for bit, through episode ends, full resets and a rejected NaN
+    action; a reset of some robots after it raises and changes nothing; it does not run where
+    the actions reach the tick."""
+    n, kw = 4, {"max_episode_steps": 9, "push_interval_range": (0.1, 0.3), "autoreset_mode": mode}
+    ours = _vec(robot, n, "lipgym/G1WalkPush-v0", **kw)
+    ref = _vec(robot, n, "lipgym/G1WalkPush-v0", **kw)
+    for venv in (ours, ref):
+        venv.reset(seed=5)
+    assert ours.run_first_tick_ahead() and not ours.run_first_tick_ahead()  # once per step
+    rng = np.random.default_rng(4)
+    ran = 0
+    for k in range(30):
+        if k == 6:
+            with pytest.raises(ValueError, match="reset_mask"):
+                ours.reset(seed=1, options={"reset_mask": np.array([True, False, False, False])})
+        if k in (6, 17):  # every robot
+            o1, _ = ours.reset(seed=50 + k)
+            o2, _ = ref.reset(seed=50 + k)
+            assert o1.tobytes() == o2.tobytes()
+            ran += ours.run_first_tick_ahead()
+        if k == 11:
+            bad = _actions(rng, n, 12)
+            bad[2, 5] = np.nan
+            for venv in (ours, ref):
+                with pytest.raises(ValueError, match="robot 2"):
+                    venv.step(bad)
+        a = _actions(rng, n, 12)
+        r1, r2 = ours.step(a), ref.step(a)
+        for x, y in zip(r1[:4], r2[:4], strict=True):
+            assert np.asarray(x).tobytes() == np.asarray(y).tobytes()
+        assert r1[4].keys() == r2[4].keys()
+        for key in ("termination", "push_count", "time"):
+            if key in r1[4]:
+                np.testing.assert_array_equal(r1[4][key], r2[4][key])
+        ran += ours.run_first_tick_ahead()
+    assert ran >= 20  # not while every robot has ended ("Disabled")
+    planned = _vec(robot, 2, "lipgym/G1WalkPush-v0", action="plan")
+    planned.reset(seed=0)
+    assert not planned.run_first_tick_ahead()
+    for venv in (ours, ref, planned):
+        venv.close()
+
+
+@pytest.mark.parametrize("ahead", [False, True])
+def test_worker_processes_make_the_same_transitions(robot, ahead):
     """Robots spread over 2 worker processes step as the same robots in one process: the same
-    observations, rewards, flags and infos, through episode ends and autoresets."""
+    observations, rewards, flags and infos, through episode ends and autoresets (with the
+    workers running each first tick ahead, or not)."""
     n, kw = 5, {"max_episode_steps": 7, "push_interval_range": (0.1, 0.2)}
-    ours = _vec(robot, n, "lipgym/G1WalkPush-v0", num_workers=2, **kw)
+    ours = _vec(robot, n, "lipgym/G1WalkPush-v0", num_workers=2, first_tick_ahead=ahead, **kw)
     ref = _vec(robot, n, "lipgym/G1WalkPush-v0", **kw)
     assert isinstance(ours, G1WalkWorkersVectorEnv)
     cmd = np.array([[0.1 * i, 0.0, 0.0] for i in range(n)])
@@ -319,6 +369,9 @@ def test_worker_processes_make_the_same_transitions(robot):
     bad[3, 0] = np.inf
     with pytest.raises(ValueError, match="robot 3"):
         ours.step(bad)
+    if ahead:
+        with pytest.raises(ValueError, match="first_tick_ahead"):
+            ours.reset(options={"reset_mask": np.arange(n) < 2})
     ours.close()
     ref.close()
 

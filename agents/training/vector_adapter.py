@@ -148,12 +148,15 @@ def make_batched_vec_env(
 ) -> VecEnv:
     """``n_envs`` robots of ``env_id``'s vector env over ``num_workers`` processes (default
     the usable CPUs; 1: in this process), seeded ``seed … seed + n_envs − 1``, as an SB3
-    ``VecEnv`` with episode statistics (``VecMonitor``)."""
+    ``VecEnv`` with episode statistics (``VecMonitor``). The workers run each step's first
+    controller tick while the policy computes its actions (``first_tick_ahead``), where the
+    actions cannot reach that tick."""
     if n_envs < 1:
         raise ValueError(f"n_envs must be >= 1, got {n_envs}")
     kwargs = dict(env_kwargs or {})
     if num_workers is not None:
         kwargs["num_workers"] = num_workers
+    kwargs.setdefault("first_tick_ahead", True)
     venv = gym.make_vec(
         env_id,
         num_envs=n_envs,

@@ -95,17 +95,28 @@ def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any
     """The registered ids' ``vector_entry_point``: N robots over ``num_workers`` processes
     (default: the usable CPUs; :class:`~lipgym.envs.vector_workers.G1WalkWorkersVectorEnv`),
     or in this process (:class:`G1WalkVectorEnv`) with one worker or one robot. ``kwargs``: the
-    vector env's arguments."""
+    vector env's arguments (``first_tick_ahead`` only matters for worker processes)."""
     if num_workers is None:
         num_workers = usable_cpus()
     if not (isinstance(num_workers, int) and num_workers >= 1):
         raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
     if min(num_workers, num_envs) <= 1:
+        kwargs.pop("first_tick_ahead", None)  # nothing to overlap in one process
         return G1WalkVectorEnv(num_envs, **kwargs)
     from lipgym.envs.vector_workers import G1WalkWorkersVectorEnv
 
     kwargs.pop("num_threads", None)  # each worker steps its physics in its own thread
     return G1WalkWorkersVectorEnv(num_envs, num_workers=num_workers, **kwargs)
+
+
+@dataclasses.dataclass(frozen=True)
+class _TickAhead:
+    """A first tick run ahead (:meth:`G1WalkVectorEnv.run_first_tick_ahead`): the robots it
+    ticked (N,), their controls (N, nu) and plan pelvis yaws (rad, N)."""
+
+    active: NDArray[np.bool_]
+    ctrl: NDArray[np.float64]
+    yaw: list[float]
 
 
 def _put(infos: dict[str, Any], key: str, rows: list[int], values: Any, n: int) -> None:
@@ -320,6 +331,10 @@ class G1WalkVectorEnv(VectorEnv):
         self._truncated = np.zeros(n, dtype=bool)
         self._ended = np.zeros(n, dtype=bool)  # Disabled mode: episode over, not reset yet
         self._started = False
+        # the next step's first tick, run ahead (run_first_tick_ahead): only where the actions
+        # cannot reach it, every robot on the joint residual (added after the tick)
+        self._ahead: _TickAhead | None = None
+        self._ahead_allowed = all(c.action == "joint" for c in self.configs)
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -346,6 +361,11 @@ class G1WalkVectorEnv(VectorEnv):
                 raise ValueError(f"options['reset_mask'] must be a bool array of shape ({n},)")
         if not self._started and not mask.all():
             raise RuntimeError("the first reset() must reset every robot (no reset_mask)")
+        if self._ahead is not None and not mask.all():
+            raise ValueError(
+                "options['reset_mask'] must select every robot after run_first_tick_ahead(): "
+                "its tick advanced every robot's controller (step first)"
+            )
         commands = self._commands(options.pop("command", None))
         infos: dict[str, Any] = {}
         for i in np.flatnonzero(mask):
@@ -357,6 +377,7 @@ class G1WalkVectorEnv(VectorEnv):
         self._autoreset[mask] = False
         self._ended[mask] = False
         self._started = True
+        self._ahead = None  # every robot was reset (checked above)
         return self._obs.copy(), infos
 
     def _commands(self, command: Any) -> NDArray[np.float64] | None:
@@ -388,6 +409,42 @@ class G1WalkVectorEnv(VectorEnv):
         for i, env in enumerate(envs):
             if act[i]:
                 env._apply_control(out.ctrl[i], yaw[i])
+
+    def _stepping(self) -> NDArray[np.bool_]:
+        """The robots the next :meth:`step` steps: all but those it resets first
+        (``"NextStep"``) or that ended (``"Disabled"``)."""
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            return ~self._autoreset
+        if self.autoreset_mode == AutoresetMode.DISABLED:
+            return ~self._ended
+        return np.ones(self.num_envs, dtype=bool)
+
+    def run_first_tick_ahead(self) -> bool:
+        """Run the next step's first controller tick now, before its actions are known, and
+        keep its output for :meth:`step`; True if it ran.
+
+        It runs only where the actions cannot reach that tick: every robot on the joint
+        residual (``action="joint"``), which is added to the tick's controls after it. A
+        worker process runs it while the main process computes the actions. Until the step,
+        the robots' controllers stand one tick ahead of their physics, so a reset in between
+        must reset every robot (a ``reset_mask`` of some raises ``ValueError``). The
+        transitions are the same, bit for bit (tested).
+        """
+        if not self._started or self._ahead is not None or not self._ahead_allowed:
+            return False
+        active = self._stepping()
+        if not active.any():
+            return False
+        out = self._batch.step(self._models, self._datas, None, None if active.all() else active)
+        self._ahead = _TickAhead(active, out.ctrl, out.ref["pelvis_yaw"].tolist())
+        return True
+
+    def _control_ahead(self, ahead: _TickAhead, active: NDArray[np.bool_]) -> None:
+        """:meth:`_control` of the first tick, from the tick run ahead."""
+        if not np.array_equal(ahead.active, active):
+            raise RuntimeError("the robots stepping changed since the tick run ahead")
+        for i in np.flatnonzero(active).tolist():
+            self.envs[i]._apply_control(ahead.ctrl[i], ahead.yaw[i])
 
     def _finish(self, active: NDArray[np.bool_], infos: dict[str, Any]) -> None:
         """Observation, reward, termination and info of the stepping robots: the stable ones
@@ -456,8 +513,12 @@ class G1WalkVectorEnv(VectorEnv):
         envs = self.envs
         for i in stepping:
             envs[i]._start_step(a[i])
-        for _ in range(self.n_ticks):
-            self._control(active)
+        ahead, self._ahead = self._ahead, None
+        for tick in range(self.n_ticks):
+            if tick == 0 and ahead is not None:
+                self._control_ahead(ahead, active)
+            else:
+                self._control(active)
             if self._pool is None:
                 self._physics(stepping, active)
             else:

@@ -56,7 +56,7 @@ def _recv(conn: mp.connection.Connection, spin_s: float) -> Any:
     return conn.recv()
 
 
-def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float) -> None:
+def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float, ahead: bool) -> None:
     from lipgym.envs.vector_env import G1WalkVectorEnv
 
     if cpu is not None:
@@ -69,11 +69,16 @@ def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float) -> None:
         return
     conn.send(("ok", (env.single_observation_space, env.single_action_space, env.metadata)))
     sent = None  # the info schema the main process has
+    failed = None  # a first tick run ahead that raised: the next command reports it
     while True:
         try:
             cmd, arg = _recv(conn, spin_s)
         except EOFError:
             break
+        if failed is not None and cmd != "close":
+            conn.send(("error", failed))
+            failed = None
+            continue
         try:
             if cmd == "step":
                 *out, info = env.step(arg)  # the infos packed: a few arrays to pickle
@@ -103,6 +108,11 @@ def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float) -> None:
             conn.send(("error", traceback.format_exc()))
             continue
         conn.send(("ok", out))
+        if ahead and cmd in ("step", "reset"):  # while the main process computes the actions
+            try:
+                env.run_first_tick_ahead()
+            except Exception:
+                failed = traceback.format_exc()
     conn.close()
 
 
@@ -154,6 +164,12 @@ class G1WalkWorkersVectorEnv(VectorEnv):
         start_method: multiprocessing start method (``"fork"``: fast, the workers inherit the
             loaded modules; ``"spawn"`` where fork is unsafe).
         spin_s: how long (s) a worker polls for its next command before it blocks.
+        first_tick_ahead: each worker runs the next step's first controller tick while it
+            waits for the actions, where they cannot reach it (every robot on the joint
+            residual; :meth:`G1WalkVectorEnv.run_first_tick_ahead`): the same transitions,
+            sooner where the main process has work of its own between steps (a policy).
+            Between steps, ``get_attr`` then sees the controllers one tick ahead, and a reset
+            must reset every robot.
         **kwargs: the :class:`G1WalkVectorEnv` arguments (config, overrides,
             ``max_episode_steps``; a config or limit per robot reaches the worker of that
             robot); each worker loads its own robot.
@@ -169,6 +185,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
         autoreset_mode: str | AutoresetMode = AutoresetMode.NEXT_STEP,
         start_method: str = "fork",
         spin_s: float = 0.002,
+        first_tick_ahead: bool = False,
         **kwargs: Any,
     ) -> None:
         if not (isinstance(num_envs, int | np.integer) and num_envs >= 1):
@@ -181,6 +198,7 @@ class G1WalkWorkersVectorEnv(VectorEnv):
         if not 0.0 <= spin_s <= 0.1:
             raise ValueError(f"spin_s must be in [0, 0.1] s, got {spin_s}")
         mode = AutoresetMode(autoreset_mode)
+        self.first_tick_ahead = bool(first_tick_ahead)
         self.num_envs = n = int(num_envs)
         self.num_workers = min(num_workers, n)
         self.render_mode = render_mode
@@ -205,7 +223,9 @@ class G1WalkWorkersVectorEnv(VectorEnv):
             cpu = cpus[k % len(cpus)] if cpus else None
             rows = slice(self._starts[k], self._starts[k] + size)
             args = (child, size, {**wkw, **{key: v[rows] for key, v in per_robot.items()}})
-            proc = ctx.Process(target=_worker, args=(*args, cpu, spin_s), daemon=True)
+            proc = ctx.Process(
+                target=_worker, args=(*args, cpu, spin_s, self.first_tick_ahead), daemon=True
+            )
             proc.start()
             child.close()
             self._conns.append(parent)
@@ -271,6 +291,11 @@ class G1WalkWorkersVectorEnv(VectorEnv):
                     continue
                 if v.shape[:1] != (n,):
                     raise ValueError(f"options[{key!r}] must have {n} rows, got shape {v.shape}")
+                if key == "reset_mask" and self.first_tick_ahead and not v.all():
+                    raise ValueError(
+                        "options['reset_mask'] must select every robot with "
+                        "first_tick_ahead=True (the workers' controllers run a tick ahead)"
+                    )
                 per_robot[key] = self._split(v)
                 del options[key]
         args = []
