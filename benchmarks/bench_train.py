@@ -60,7 +60,7 @@ def _venv(env_id: str, kind: str, n: int, kwargs: dict):
 
 
 def train_steps_per_s(
-    env_id: str, kind: str, n: int, kwargs: dict, steps: int, update_threads: int
+    env_id: str, kind: str, n: int, kwargs: dict, steps: int, threads: UpdateThreadsCallback
 ) -> float:
     import torch
     from stable_baselines3 import PPO
@@ -68,7 +68,6 @@ def train_steps_per_s(
 
     torch.set_num_threads(1)
     hp = load_hyperparams("ppo", env_id)
-    threads = UpdateThreadsCallback(1, update_threads)
     venv = VecNormalize(_venv(env_id, kind, n, kwargs), **(hp.get("normalize") or {}))
     try:
         model = PPO(hp["policy"], venv, seed=0, device="cpu", verbose=0, **hp["algo_kwargs"])
@@ -91,17 +90,14 @@ def main(argv: list[str] | None = None) -> dict:
         help="torch threads in the updates (default: the usable CPUs, as train.py)",
     )
     args = p.parse_args(argv)
-    update_threads = args.update_threads or usable_cpus()
-    if not 1 <= update_threads <= 256:
-        raise ValueError(f"--update-threads must be in [1, 256], got {update_threads}")
+    update_threads = usable_cpus() if args.update_threads is None else args.update_threads
+    threads = UpdateThreadsCallback(1, update_threads)  # checks the count
     if args.steps < 4096:
         raise ValueError(f"--steps must be >= 4096 (one rollout of 4 envs), got {args.steps}")
     runs: dict[str, list[float]] = {name: [] for name, *_ in SETUPS}
     for r in range(args.rounds):
         for name, kind, n, kwargs in SETUPS:
-            runs[name].append(
-                train_steps_per_s(args.env, kind, n, kwargs, args.steps, update_threads)
-            )
+            runs[name].append(train_steps_per_s(args.env, kind, n, kwargs, args.steps, threads))
             print(f"round {r + 1}: {name}: {runs[name][-1]:.0f} steps/s", flush=True)
     med = {k: float(np.median(v)) for k, v in runs.items()}
     base = med[SETUPS[0][0]]

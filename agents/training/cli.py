@@ -254,7 +254,7 @@ def main(argv: list[str] | None = None) -> Path:
     import torch
 
     torch.set_num_threads(args.torch_threads)
-    update_threads = args.update_threads or usable_cpus()
+    update_threads = usable_cpus() if args.update_threads is None else args.update_threads
     from stable_baselines3.common.callbacks import CallbackList
     from stable_baselines3.common.vec_env import VecNormalize
 

@@ -112,9 +112,9 @@ def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any
 @dataclasses.dataclass(frozen=True)
 class _TickAhead:
     """A first tick run ahead (:meth:`G1WalkVectorEnv.run_first_tick_ahead`): the robots it
-    ticked (N,), their controls (N, nu) and plan pelvis yaws (rad, N)."""
+    ticked (N flags), their controls (N, nu) and plan pelvis yaws (rad, N)."""
 
-    active: NDArray[np.bool_]
+    act: list[bool]
     ctrl: NDArray[np.float64]
     yaw: list[float]
 
@@ -404,11 +404,21 @@ class G1WalkVectorEnv(VectorEnv):
         zmp = None
         if any(o is not None for o in offsets):
             zmp = np.array([np.zeros(2) if o is None else o for o in offsets])
+        self._apply_controls(act, *self._tick_controls(act, zmp))
+
+    def _tick_controls(
+        self, act: list[bool], zmp: NDArray[np.float64] | None
+    ) -> tuple[NDArray[np.float64], list[float]]:
+        """The batched controller's tick of the robots ``act`` (ZMP offsets ``zmp`` (N, 2) m, or
+        None): their controls (N, nu) and plan pelvis yaws (rad)."""
         out = self._batch.step(self._models, self._datas, zmp, None if all(act) else np.array(act))
-        yaw = out.ref["pelvis_yaw"].tolist()
-        for i, env in enumerate(envs):
+        return out.ctrl, out.ref["pelvis_yaw"].tolist()
+
+    def _apply_controls(self, act: list[bool], ctrl: NDArray[np.float64], yaw: list[float]) -> None:
+        """A tick's controls into the robots ``act`` (each env's ``_apply_control``)."""
+        for i, env in enumerate(self.envs):
             if act[i]:
-                env._apply_control(out.ctrl[i], yaw[i])
+                env._apply_control(ctrl[i], yaw[i])
 
     def _stepping(self) -> NDArray[np.bool_]:
         """The robots the next :meth:`step` steps: all but those it resets first
@@ -432,19 +442,19 @@ class G1WalkVectorEnv(VectorEnv):
         """
         if not self._started or self._ahead is not None or not self._ahead_allowed:
             return False
-        active = self._stepping()
-        if not active.any():
+        # the tick _control will run: every stepping robot (the step clears its instability
+        # flag first), no ZMP offsets (none on the joint residual)
+        act = self._stepping().tolist()
+        if not any(act):
             return False
-        out = self._batch.step(self._models, self._datas, None, None if active.all() else active)
-        self._ahead = _TickAhead(active, out.ctrl, out.ref["pelvis_yaw"].tolist())
+        self._ahead = _TickAhead(act, *self._tick_controls(act, None))
         return True
 
     def _control_ahead(self, ahead: _TickAhead, active: NDArray[np.bool_]) -> None:
         """:meth:`_control` of the first tick, from the tick run ahead."""
-        if not np.array_equal(ahead.active, active):
+        if ahead.act != active.tolist():
             raise RuntimeError("the robots stepping changed since the tick run ahead")
-        for i in np.flatnonzero(active).tolist():
-            self.envs[i]._apply_control(ahead.ctrl[i], ahead.yaw[i])
+        self._apply_controls(ahead.act, ahead.ctrl, ahead.yaw)
 
     def _finish(self, active: NDArray[np.bool_], infos: dict[str, Any]) -> None:
         """Observation, reward, termination and info of the stepping robots: the stable ones
@@ -503,12 +513,7 @@ class G1WalkVectorEnv(VectorEnv):
         resetting = (
             self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         )
-        if resetting is not None:
-            active = ~resetting
-        elif self.autoreset_mode == AutoresetMode.DISABLED:
-            active = ~self._ended
-        else:
-            active = np.ones(n, dtype=bool)
+        active = self._stepping()
         stepping = np.flatnonzero(active).tolist()
         envs = self.envs
         for i in stepping:
