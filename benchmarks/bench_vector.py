@@ -10,6 +10,12 @@ machine hits every row alike):
 - ``raw 1 thread`` / ``raw T threads``: the physics alone — 16 copies of a walking state, each
   stepped ``n_sub`` ``mj_step`` per env step with its controls held, on 1 and on T threads
   (the bound the batched env's physics runs into);
+- ``replay 1 thread`` / ``replay T threads``: the physics alone of the walk itself — the 16
+  robots of ``vector 16`` walk in one process while their controls (and push forces) of every
+  tick are recorded, then fresh copies of their states are stepped through those controls on 1
+  and on T threads. The replay ends on the env's own final states bit for bit (checked), so it
+  is exactly the env's physics without its controller, observation and reward; held controls
+  freeze a walking robot into a lighter state to simulate than walking (fewer contact changes);
 - ``vector N``: ``gym.make_vec(..., num_envs=N, vectorization_mode="vector_entry_point")``
   over T worker processes (its default on T CPUs), zero actions, and the memory it added (PSS
   of the main process and the workers, MiB); and N = 16 in one process with T physics threads
@@ -19,7 +25,8 @@ machine hits every row alike):
 Each measurement runs in a fresh process (spawned), so memory and caches start alike. Every env
 walks without resets (one long episode). The acceptance lines are the vector env issue's: at
 N = 16 at least 2,000 env steps/s and at least 0.5 of the raw T-thread bound (target 0.75), and the
-single env at least 0.5 of its 1-thread bound (target).
+single env at least 0.5 of its 1-thread bound (target); each ratio is printed against both
+bounds, the held-controls one and the replayed walk.
 """
 
 from __future__ import annotations
@@ -99,6 +106,87 @@ def _raw(steps: int, threads: int) -> dict:
     return {"steps_per_s": 16 * reps / (time.perf_counter() - tic), "n_sub": n_sub}
 
 
+def _replay(steps: int, threads: int) -> dict:
+    """The physics of 16 walking robots alone: record the controls and push forces of every
+    tick of ``vector 16`` in one process, then replay them on fresh copies of the robots'
+    states on 1 and on ``threads`` threads (each must end on the env's states bit for bit)."""
+    import gymnasium as gym
+    import mujoco
+
+    import lipgym  # noqa: F401
+
+    n = 16
+    venv = gym.make_vec(
+        ENV_ID,
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        num_workers=1,
+        num_threads=1,
+        **UNBOUNDED,
+    )
+    zero = np.zeros(venv.action_space.shape, dtype=np.float32)
+    venv.reset(seed=0)
+    for _ in range(WARMUP):
+        venv.step(zero)
+    envs = venv.unwrapped.envs
+    starts = []
+    for env in envs:
+        d = mujoco.MjData(env.model)
+        mujoco.mj_copyData(d, env.model, env.data)
+        starts.append(d)
+    logs: list[list[tuple[np.ndarray, list]]] = [[] for _ in envs]
+    for env, log in zip(envs, logs, strict=True):
+        tick = env._physics_tick  # a benchmark may look inside: the tick's controls and pushes
+
+        def recorded(env=env, log=log, tick=tick) -> None:
+            log.append((env.data.ctrl.copy(), list(env._forces)))
+            tick()
+
+        env._physics_tick = recorded
+    reps = max(steps // n, 20)
+    for _ in range(reps):
+        venv.step(zero)
+    finals = [env.data.qpos.copy() for env in envs]
+    models = [env.model for env in envs]
+    pelvis = envs[0].robot.pelvis_id
+    venv.close()
+
+    def run(rows: list[int], datas: list) -> None:
+        for k in range(len(logs[0])):
+            for i in rows:
+                d, m = datas[i], models[i]
+                ctrl, forces = logs[i][k]
+                d.ctrl[:] = ctrl
+                xfrc = d.xfrc_applied[pelvis]
+                a, end = 0, len(forces)
+                while a < end:  # runs of equal forces in one mj_step call, as the env
+                    f, b = forces[a], a + 1
+                    while b < end and forces[b] == f:
+                        b += 1
+                    xfrc[:2] = f
+                    mujoco.mj_step(m, d, b - a)
+                    a = b
+
+    out = {}
+    for t in sorted({1, threads}):
+        datas = []
+        for m, s in zip(models, starts, strict=True):
+            d = mujoco.MjData(m)
+            mujoco.mj_copyData(d, m, s)
+            datas.append(d)
+        groups = [list(range(n))[j::t] for j in range(t)]
+        tic = time.perf_counter()
+        if t == 1:
+            run(groups[0], datas)
+        else:
+            with ThreadPoolExecutor(t) as pool:
+                list(pool.map(run, groups, [datas] * t))
+        out[f"replay{t}"] = n * reps / (time.perf_counter() - tic)
+        if not all(np.array_equal(d.qpos, q) for d, q in zip(datas, finals, strict=True)):
+            raise RuntimeError("the replayed physics left the env's trajectory")
+    return out
+
+
 def _vector(steps: int, n: int, workers: int, threads: int) -> dict:
     import gymnasium as gym
 
@@ -169,15 +257,20 @@ def bench(sizes: list[int], steps: int, rounds: int, threads: int) -> dict:
         "single",
         "raw1",
         f"raw{threads}",
+        "replay1",
+        f"replay{threads}",
         *[f"vector{n}" for n in sizes],
         "inproc16",
         "pinned",
     ]
-    runs: dict[str, list[dict]] = {k: [] for k in names}
+    runs: dict[str, list[dict]] = {k: [] for k in dict.fromkeys(names)}
     for r in range(rounds):
         runs["single"].append(_in_fresh_process(_single, steps))
         runs["raw1"].append(_in_fresh_process(_raw, steps, 1))
         runs[f"raw{threads}"].append(_in_fresh_process(_raw, steps, threads))
+        replay = _in_fresh_process(_replay, steps, threads)
+        for t in sorted({1, threads}):
+            runs[f"replay{t}"].append({"steps_per_s": replay[f"replay{t}"]})
         for n in sizes:
             runs[f"vector{n}"].append(_in_fresh_process(_vector, max(steps, 4 * n), n, threads, 1))
         runs["inproc16"].append(_in_fresh_process(_vector, steps, 16, 1, threads))
@@ -187,27 +280,26 @@ def bench(sizes: list[int], steps: int, rounds: int, threads: int) -> dict:
     med = {k: float(np.median([x["steps_per_s"] for x in v])) for k, v in runs.items()}
     mem = {n: float(np.median([x["memory_mib"] for x in runs[f"vector{n}"]])) for n in sizes}
     raw1, rawt = med["raw1"], med[f"raw{threads}"]
+    rep1, rept = med["replay1"], med[f"replay{threads}"]
     n_sub = runs["raw1"][0]["n_sub"]
     rows = [
         ("single env (gym.make), 1 process", med["single"], ""),
         (f"raw physics, 1 thread ({n_sub} mj_step per env step)", raw1, ""),
         ("  single env / raw 1 thread", med["single"] / raw1, "target >= 0.5"),
         (f"raw physics, {threads} threads", rawt, ""),
+        ("walk physics replayed, 1 thread", rep1, ""),
+        ("  single env / replay 1 thread", med["single"] / rep1, "target >= 0.5"),
+        (f"walk physics replayed, {threads} threads", rept, ""),
         ("PinnedSubprocVecEnv of 2, total", med["pinned"], ""),
     ]
     for n in sizes:
         v = med[f"vector{n}"]
-        target = ""
-        if n == 16:
-            target = "must >= 2000"
-        rows.append((f"vector env N={n} ({threads} worker processes)", v, target))
         rows.append(
-            (
-                f"  / raw {threads} threads",
-                v / rawt,
-                "must >= 0.5, target >= 0.75" if n == 16 else "",
-            )
+            (f"vector env N={n} ({threads} worker processes)", v, "must >= 2000" if n == 16 else "")
         )
+        goal = "must >= 0.5, target >= 0.75" if n == 16 else ""
+        for name, bound in ((f"raw {threads} threads", rawt), (f"replay {threads} threads", rept)):
+            rows.append((f"  / {name}", v / bound, goal))
         rows.append(("  memory added (MiB, PSS of all its processes)", mem[n], ""))
     rows.append(
         (f"vector env N=16 in one process ({threads} physics threads)", med["inproc16"], "")
@@ -217,9 +309,13 @@ def bench(sizes: list[int], steps: int, rounds: int, threads: int) -> dict:
         print(f"{name:<56}{value:>10.2f}  {target}")
     if 16 in sizes:
         v16 = med["vector16"]
-        ok_must = v16 >= 2000 and v16 / rawt >= 0.5
-        ok_target = v16 / rawt >= 0.75 and med["single"] / raw1 >= 0.5
-        print(f"must: {'ok' if ok_must else 'MISSED'}   target: {'ok' if ok_target else 'MISSED'}")
+        for name, bound, one in (("raw", rawt, raw1), ("replay", rept, rep1)):
+            ok_must = v16 >= 2000 and v16 / bound >= 0.5
+            ok_target = v16 / bound >= 0.75 and med["single"] / one >= 0.5
+            print(
+                f"against the {name} bound: must {'ok' if ok_must else 'MISSED'}, "
+                f"target {'ok' if ok_target else 'MISSED'}"
+            )
     best = max(sizes, key=lambda n: med[f"vector{n}"])
     print(f"fastest N: {best} ({med[f'vector{best}']:.0f} env steps/s)")
     return {"rows": [{"name": n, "value": v, "target": t} for n, v, t in rows], "rounds": runs}
