@@ -25,7 +25,7 @@ import lipgym  # noqa: F401  (registers the ids)
 from agents.training.callbacks import UpdateThreadsCallback
 from agents.training.hyperparams import load_hyperparams
 from agents.training.vec_env import make_vec_env
-from lipgym.envs.vector_env import usable_cpus
+from lipgym.envs.vector_args import usable_cpus
 
 SETUPS = (
     ("DummyVecEnv of 4 (one process)", "dummy", 4, {}),

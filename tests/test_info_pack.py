@@ -9,7 +9,7 @@ import numpy as np
 
 from lipgym.envs.info_pack import InfoMerger, pack_infos, unpack_infos
 from lipgym.envs.vector_env import G1WalkVectorEnv
-from lipgym.envs.vector_workers import merge_infos
+from lipgym.envs.vector_infos import merge_infos
 
 
 def _same_value(x, y) -> None:

@@ -233,7 +233,7 @@ def test_robot_configs_may_not_differ_elsewhere(robot):
 
 
 def test_merge_infos_of_groups():
-    from lipgym.envs.vector_workers import merge_infos
+    from lipgym.envs.vector_infos import merge_infos
 
     a = {"x": np.array([1.0, 2.0]), "_x": np.array([True, True]), "t": np.array(["a", None])}
     a["_t"] = np.array([True, False])

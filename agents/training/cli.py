@@ -66,7 +66,7 @@ from agents.training.vec_env import DEFAULT_SPIN_S, VEC_ENV_KINDS, make_vec_env
 from agents.versions import versions
 from lipgym.control import preset_name
 from lipgym.envs import make_config
-from lipgym.envs.vector_env import usable_cpus
+from lipgym.envs.vector_args import usable_cpus
 from lipgym.errors import CheckpointError
 
 #: envs of a run unless --n-envs says otherwise: a batch of 16 robots on the batched vector env

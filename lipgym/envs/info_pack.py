@@ -7,7 +7,7 @@ of a group of ``m`` robots into a *schema* (each leaf's path, dtype and trailing
 sends it only when it changes), one 2-D block per dtype (a row per leaf column, a column per
 robot) and the object-dtype leaves. :class:`InfoMerger` joins the blocks of the workers'
 consecutive robot groups and rebuilds the infos that
-:func:`~lipgym.envs.vector_workers.merge_infos` gives for the same groups: the same keys in the
+:func:`~lipgym.envs.vector_infos.merge_infos` gives for the same groups: the same keys in the
 same order, dtypes, shapes and values (tested).
 """
 

@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, ClassVar
@@ -41,54 +40,21 @@ from numpy.typing import NDArray
 
 from lipgym.control import AnalyticalController
 from lipgym.control.batch_controller import BatchAnalyticalController
-from lipgym.envs.config import WalkEnvConfig, make_config
+from lipgym.envs.config import WalkEnvConfig
 from lipgym.envs.measure import observe_batch, reward_batch
+from lipgym.envs.vector_args import (
+    check_actions,
+    episode_limits,
+    physics_threads,
+    robot_configs,
+    robot_seeds,
+    usable_cpus,
+)
+from lipgym.envs.vector_infos import put_rows, select_rows
 from lipgym.envs.walk_env import G1WalkEnv
-from lipgym.errors import ConfigError
 from lipgym.robots import G1, LoadedRobot, load_model
 
-__all__ = [
-    "ContactRow",
-    "G1WalkVectorEnv",
-    "check_actions",
-    "episode_limits",
-    "make_vector_env",
-    "robot_configs",
-    "robot_seeds",
-    "usable_cpus",
-]
-
-
-def robot_seeds(seed: int | list[int | None] | None, n: int) -> list[int | None]:
-    """The seed of each of ``n`` robots: ``seed + i`` for an int, a list of ``n`` as given, or
-    ``None`` each."""
-    if seed is None:
-        return [None] * n
-    if isinstance(seed, int | np.integer):
-        return [int(seed) + i for i in range(n)]
-    seeds = list(seed)
-    if len(seeds) != n:
-        raise ValueError(f"seed must be an int or {n} seeds, got {len(seeds)}")
-    return seeds
-
-
-def check_actions(actions: NDArray, n: int, size: int) -> NDArray[np.float64]:
-    """``actions`` as an (n, size) float64 array; a ValueError naming the first robot whose
-    action is NaN or infinite (nothing is applied), or the shape."""
-    a = np.asarray(actions, dtype=np.float64)
-    shape = (n, size)
-    if a.shape != shape and a.size == n * size:
-        a = a.reshape(shape)
-    if a.shape != shape:
-        raise ValueError(f"actions must have shape {shape}, got {np.shape(actions)}")
-    finite = np.isfinite(a).all(axis=1)
-    if not finite.all():
-        bad = np.flatnonzero(~finite).tolist()
-        raise ValueError(
-            f"actions must be finite: robot {bad[0]} (of robots {bad}) has NaN or inf; "
-            "nothing was applied"
-        )
-    return a
+__all__ = ["ContactRow", "G1WalkVectorEnv", "make_vector_env"]
 
 
 def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any) -> VectorEnv:
@@ -119,53 +85,6 @@ class _TickAhead:
     yaw: list[float]
 
 
-def _put(infos: dict[str, Any], key: str, rows: list[int], values: Any, n: int) -> None:
-    """Gymnasium's vector info layout: ``values`` (one per robot of ``rows``, sorted; a dict of
-    such recursively) into ``infos[key]`` (N rows) and its mask ``infos["_" + key]``."""
-    full = len(rows) == n  # every robot, in order
-    if isinstance(values, dict):
-        sub = infos.setdefault(key, {})
-        for k, v in values.items():
-            _put(sub, k, rows, v, n)
-    else:
-        arr = infos.get(key)
-        if isinstance(values, list):
-            if arr is None:
-                arr = infos[key] = np.full(n, None, dtype=object)
-            for i, v in zip(rows, values, strict=True):
-                arr[i] = v
-        else:
-            values = np.asarray(values)
-            if arr is None and full and values.shape[:1] == (n,):
-                infos[key] = values.copy()
-            else:
-                if arr is None:
-                    arr = np.zeros((n, *values.shape[1:]), dtype=values.dtype)
-                    infos[key] = arr
-                arr[slice(None) if full else rows] = values
-    mask = infos.get(f"_{key}")
-    if mask is None and full:
-        infos[f"_{key}"] = np.ones(n, dtype=bool)
-        return
-    if mask is None:
-        mask = infos[f"_{key}"] = np.zeros(n, dtype=bool)
-    mask[slice(None) if full else rows] = True
-
-
-def _select(infos: dict[str, Any], rows: NDArray[np.bool_]) -> dict[str, Any]:
-    """A copy of vector ``infos`` holding only the robots of the boolean mask ``rows``."""
-    out: dict[str, Any] = {}
-    for key, value in infos.items():
-        if key.startswith("_"):
-            continue
-        mask = infos[f"_{key}"] & rows
-        if not mask.any():
-            continue
-        out[key] = _select(value, rows) if isinstance(value, dict) else value.copy()
-        out[f"_{key}"] = mask
-    return out
-
-
 class ContactRow:
     """One robot's row of a :class:`~lipgym.control.sensors.BatchContactMeasurement`: the
     fields the env's observation and reward read (views)."""
@@ -176,67 +95,6 @@ class ContactRow:
         self.zmp = batch.zmp[row]
         self.sole_centre = batch.sole_centre[row]
         self.non_foot_contact = bool(batch.non_foot_contact[row])
-
-
-def usable_cpus() -> int:
-    """The CPUs this process may run on (its affinity where the platform tells it)."""
-    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    return cpus or 1
-
-
-def robot_configs(
-    config: WalkEnvConfig | Sequence[WalkEnvConfig] | None, n: int, **overrides: Any
-) -> list[WalkEnvConfig]:
-    """The config of each of ``n`` robots: ``config`` (one for all, or a list of ``n``) with
-    ``overrides`` on each. A ConfigError names a robot whose config differs from robot 0's in
-    anything but ``perturbation`` and ``max_episode_steps`` (the batched controller, action,
-    observation and reward are one for all)."""
-    if config is None or isinstance(config, WalkEnvConfig):
-        return [make_config(config, **overrides)] * n
-    configs = [make_config(c, **overrides) for c in config]
-    if len(configs) != n:
-        raise ValueError(f"config must be one WalkEnvConfig or {n} of them, got {len(configs)}")
-    first = configs[0]
-    for i, c in enumerate(configs[1:], 1):
-        same = dataclasses.replace(
-            c, perturbation=first.perturbation, max_episode_steps=first.max_episode_steps
-        )
-        if same != first:
-            fields = [
-                f.name
-                for f in dataclasses.fields(WalkEnvConfig)
-                if getattr(same, f.name) != getattr(first, f.name)
-            ]
-            raise ConfigError(
-                f"config of robot {i} differs from robot 0's in {fields}: the robots of a "
-                "vector env may differ only in perturbation and max_episode_steps"
-            )
-    return configs
-
-
-def episode_limits(max_episode_steps: int | Sequence[int | None] | None, n: int) -> NDArray:
-    """(n,) int64 step limits (``TimeLimit``'s) from one limit, one per robot, or ``None``
-    (no limit: the largest int64)."""
-    none = np.iinfo(np.int64).max
-    values = (
-        [max_episode_steps] * n
-        if max_episode_steps is None or isinstance(max_episode_steps, int | np.integer)
-        else list(max_episode_steps)
-    )
-    if len(values) != n:
-        raise ValueError(f"max_episode_steps must be one limit or {n}, got {len(values)}")
-    for v in values:
-        if v is not None and (isinstance(v, bool) or not isinstance(v, int | np.integer) or v < 1):
-            raise ValueError(f"max_episode_steps must be ints >= 1 (or None), got {v!r}")
-    return np.array([none if v is None else int(v) for v in values], dtype=np.int64)
-
-
-def _threads(num_threads: int | None, num_envs: int) -> int:
-    if num_threads is None:
-        num_threads = usable_cpus()
-    if not (isinstance(num_threads, int) and num_threads >= 1):
-        raise ValueError(f"num_threads must be an int >= 1, got {num_threads!r}")
-    return min(num_threads, num_envs)
 
 
 class G1WalkVectorEnv(VectorEnv):
@@ -289,7 +147,7 @@ class G1WalkVectorEnv(VectorEnv):
         perts = [c.perturbation for c in self.configs]
         if all(not p.randomize and p.terrain == "flat" for p in perts):
             shared = copy.deepcopy(self.robot.model)
-        self.num_threads = _threads(num_threads, n)
+        self.num_threads = physics_threads(num_threads, n)
         # the physics threads' shares of the robots
         self._chunks = [
             c.tolist() for c in np.array_split(np.arange(n), self.num_threads) if len(c)
@@ -488,10 +346,10 @@ class G1WalkVectorEnv(VectorEnv):
         self._rewards[stable] = reward
         self._terminated[stable] = terminated
         self._truncated[stable] = ~terminated & (steps >= self._config_limits[stable])
-        _put(infos, "reward_terms", stable, terms, self.num_envs)
-        _put(infos, "termination", stable, terminations, self.num_envs)
+        put_rows(infos, "reward_terms", stable, terms, self.num_envs)
+        put_rows(infos, "termination", stable, terminations, self.num_envs)
         for key, value in extra.items():
-            _put(infos, key, stable, value, self.num_envs)
+            put_rows(infos, key, stable, value, self.num_envs)
 
     def _physics(self, index: list[int], active: NDArray[np.bool_]) -> None:
         """The physics substeps of the robots ``index`` that are stepping and still stable."""
@@ -542,7 +400,7 @@ class G1WalkVectorEnv(VectorEnv):
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             done = active & (terminated | truncated)
             if done.any():
-                final = _select(infos, done)
+                final = select_rows(infos, done)
                 for key in [k for k in infos if not k.startswith("_")]:
                     infos[f"_{key}"] = infos[f"_{key}"] & ~done
                 final_obs = np.full(n, None, dtype=object)

@@ -31,15 +31,16 @@ from numpy.typing import NDArray
 
 from lipgym.envs.config import WalkEnvConfig
 from lipgym.envs.info_pack import InfoMerger, pack_infos, unpack_infos
-from lipgym.envs.vector_env import (
+from lipgym.envs.vector_args import (
     check_actions,
     episode_limits,
     robot_configs,
     robot_seeds,
     usable_cpus,
 )
+from lipgym.envs.vector_infos import merge_infos
 
-__all__ = ["G1WalkWorkersVectorEnv", "merge_infos"]
+__all__ = ["G1WalkWorkersVectorEnv"]
 
 #: the G1WalkVectorEnv arguments that are not config overrides
 _VECTOR_ARGS = ("config", "robot", "max_episode_steps", "num_threads")
@@ -114,43 +115,6 @@ def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float, ahead: b
             except Exception:
                 failed = traceback.format_exc()
     conn.close()
-
-
-def merge_infos(parts: list[dict[str, Any]], starts: list[int], n: int) -> dict[str, Any]:
-    """Gymnasium vector infos of consecutive groups of robots (group k's rows start at robot
-    ``starts[k]``) as the infos of all ``n`` robots (arrays and ``_key`` masks, recursively)."""
-    out: dict[str, Any] = {}
-    nested = []
-    for key in dict.fromkeys(k for part in parts for k in part):
-        values = [part.get(key) for part in parts]
-        if any(isinstance(v, dict) for v in values):
-            nested.append(key)
-            continue
-        if (
-            all(v is not None for v in values)
-            and len({(v.dtype, v.shape[1:]) for v in values}) == 1
-            and sum(len(v) for v in values) == n
-        ):  # every group has it alike: one concatenation (the groups are in order)
-            out[key] = np.concatenate(values)
-            continue
-        arr = None
-        for value, start in zip(values, starts, strict=True):
-            if value is None:
-                continue
-            if arr is None:
-                arr = out[key] = (
-                    np.full(n, None, dtype=object)
-                    if value.dtype == object
-                    else np.zeros((n, *value.shape[1:]), dtype=value.dtype)
-                )
-            arr[start : start + len(value)] = value
-    for key in nested:
-        out[key] = merge_infos([part.get(key, {}) for part in parts], starts, n)
-    for part in parts:  # masks of keys a group lacks: False there
-        for key in part:
-            if not key.startswith("_"):
-                out.setdefault(f"_{key}", np.zeros(n, dtype=bool))
-    return out
 
 
 class G1WalkWorkersVectorEnv(VectorEnv):
