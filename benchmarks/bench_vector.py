@@ -36,6 +36,7 @@ import json
 import multiprocessing as mp
 import time
 from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -106,18 +107,30 @@ def _raw(steps: int, threads: int) -> dict:
     return {"steps_per_s": 16 * reps / (time.perf_counter() - tic), "n_sub": n_sub}
 
 
-def _replay(steps: int, threads: int) -> dict:
-    """The physics of 16 walking robots alone: record the controls and push forces of every
-    tick of ``vector 16`` in one process, then replay them on fresh copies of the robots'
-    states on 1 and on ``threads`` threads (each must end on the env's states bit for bit)."""
+@dataclass
+class WalkRecord:
+    """A walk of N robots recorded for its physics alone (:func:`record_walk`): each robot's
+    model, its state before the first recorded tick, the controls (nu,) and pelvis push forces
+    (per substep, world x, y in N) of every tick, and its final ``qpos``."""
+
+    models: list
+    starts: list
+    ticks: list[list[tuple[np.ndarray, list]]]
+    finals: list[np.ndarray]
+    pelvis: int
+    steps: int
+
+
+def record_walk(steps: int, n: int = 16, env_id: str = ENV_ID) -> WalkRecord:
+    """Walk ``n`` robots of ``env_id`` in one process (zero actions, seed 0, after the warm-up)
+    for ``steps`` env steps, recording what each tick hands to the physics."""
     import gymnasium as gym
     import mujoco
 
     import lipgym  # noqa: F401
 
-    n = 16
     venv = gym.make_vec(
-        ENV_ID,
+        env_id,
         num_envs=n,
         vectorization_mode="vector_entry_point",
         num_workers=1,
@@ -134,8 +147,8 @@ def _replay(steps: int, threads: int) -> dict:
         d = mujoco.MjData(env.model)
         mujoco.mj_copyData(d, env.model, env.data)
         starts.append(d)
-    logs: list[list[tuple[np.ndarray, list]]] = [[] for _ in envs]
-    for env, log in zip(envs, logs, strict=True):
+    ticks: list[list[tuple[np.ndarray, list]]] = [[] for _ in envs]
+    for env, log in zip(envs, ticks, strict=True):
         tick = env._physics_tick  # a benchmark may look inside: the tick's controls and pushes
 
         def recorded(env=env, log=log, tick=tick) -> None:
@@ -143,21 +156,40 @@ def _replay(steps: int, threads: int) -> dict:
             tick()
 
         env._physics_tick = recorded
-    reps = max(steps // n, 20)
-    for _ in range(reps):
+    for _ in range(steps):
         venv.step(zero)
-    finals = [env.data.qpos.copy() for env in envs]
-    models = [env.model for env in envs]
-    pelvis = envs[0].robot.pelvis_id
+    rec = WalkRecord(
+        models=[env.model for env in envs],
+        starts=starts,
+        ticks=ticks,
+        finals=[env.data.qpos.copy() for env in envs],
+        pelvis=envs[0].robot.pelvis_id,
+        steps=steps,
+    )
     venv.close()
+    return rec
 
-    def run(rows: list[int], datas: list) -> None:
-        for k in range(len(logs[0])):
+
+def replay_walk(rec: WalkRecord, threads: int) -> tuple[float, bool]:
+    """Step fresh copies of the recorded robots through their recorded ticks, the robots split
+    over ``threads`` threads; ``(seconds, whether every robot ended on its recorded qpos bit
+    for bit)``."""
+    import mujoco
+
+    n = len(rec.models)
+    datas = []
+    for m, start in zip(rec.models, rec.starts, strict=True):
+        d = mujoco.MjData(m)
+        mujoco.mj_copyData(d, m, start)
+        datas.append(d)
+
+    def run(rows: list[int]) -> None:
+        for k in range(len(rec.ticks[0])):
             for i in rows:
-                d, m = datas[i], models[i]
-                ctrl, forces = logs[i][k]
+                d, m = datas[i], rec.models[i]
+                ctrl, forces = rec.ticks[i][k]
                 d.ctrl[:] = ctrl
-                xfrc = d.xfrc_applied[pelvis]
+                xfrc = d.xfrc_applied[rec.pelvis]
                 a, end = 0, len(forces)
                 while a < end:  # runs of equal forces in one mj_step call, as the env
                     f, b = forces[a], a + 1
@@ -167,23 +199,30 @@ def _replay(steps: int, threads: int) -> dict:
                     mujoco.mj_step(m, d, b - a)
                     a = b
 
+    groups = [list(range(n))[j::threads] for j in range(threads)]
+    tic = time.perf_counter()
+    if threads == 1:
+        run(groups[0])
+    else:
+        with ThreadPoolExecutor(threads) as pool:
+            list(pool.map(run, groups))
+    seconds = time.perf_counter() - tic
+    same = all(np.array_equal(d.qpos, q) for d, q in zip(datas, rec.finals, strict=True))
+    return seconds, same
+
+
+def _replay(steps: int, threads: int) -> dict:
+    """The physics of 16 walking robots alone: :func:`record_walk` of ``vector 16``'s walk,
+    then :func:`replay_walk` on 1 and on ``threads`` threads (each must end on the env's states
+    bit for bit)."""
+    n = 16
+    rec = record_walk(max(steps // n, 20), n)
     out = {}
     for t in sorted({1, threads}):
-        datas = []
-        for m, s in zip(models, starts, strict=True):
-            d = mujoco.MjData(m)
-            mujoco.mj_copyData(d, m, s)
-            datas.append(d)
-        groups = [list(range(n))[j::t] for j in range(t)]
-        tic = time.perf_counter()
-        if t == 1:
-            run(groups[0], datas)
-        else:
-            with ThreadPoolExecutor(t) as pool:
-                list(pool.map(run, groups, [datas] * t))
-        out[f"replay{t}"] = n * reps / (time.perf_counter() - tic)
-        if not all(np.array_equal(d.qpos, q) for d, q in zip(datas, finals, strict=True)):
+        seconds, same = replay_walk(rec, t)
+        if not same:
             raise RuntimeError("the replayed physics left the env's trajectory")
+        out[f"replay{t}"] = n * rec.steps / seconds
     return out
 
 
