@@ -176,6 +176,8 @@ def replay_walk(rec: WalkRecord, threads: int) -> tuple[float, bool]:
     for bit)``."""
     import mujoco
 
+    from lipgym.envs.perturbations import step_with_forces
+
     n = len(rec.models)
     datas = []
     for m, start in zip(rec.models, rec.starts, strict=True):
@@ -189,15 +191,7 @@ def replay_walk(rec: WalkRecord, threads: int) -> tuple[float, bool]:
                 d, m = datas[i], rec.models[i]
                 ctrl, forces = rec.ticks[i][k]
                 d.ctrl[:] = ctrl
-                xfrc = d.xfrc_applied[rec.pelvis]
-                a, end = 0, len(forces)
-                while a < end:  # runs of equal forces in one mj_step call, as the env
-                    f, b = forces[a], a + 1
-                    while b < end and forces[b] == f:
-                        b += 1
-                    xfrc[:2] = f
-                    mujoco.mj_step(m, d, b - a)
-                    a = b
+                step_with_forces(m, d, rec.pelvis, forces)  # as the env's tick
 
     groups = [list(range(n))[j::threads] for j in range(threads)]
     tic = time.perf_counter()

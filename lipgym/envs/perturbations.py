@@ -17,10 +17,32 @@ from numpy.typing import NDArray
 from lipgym.envs.config import PerturbationConfig
 from lipgym.robots import LoadedRobot, apply_gains
 
-__all__ = ["DomainRandomizer", "Push", "PushSchedule", "RoughTerrain", "subtree_masses"]
+__all__ = [
+    "DomainRandomizer",
+    "Push",
+    "PushSchedule",
+    "RoughTerrain",
+    "step_with_forces",
+    "subtree_masses",
+]
 
 _NO_FORCE = np.zeros(2)
 _NO_FORCE.flags.writeable = False
+
+
+def step_with_forces(model: mujoco.MjModel, data: mujoco.MjData, body: int, forces) -> None:
+    """``len(forces)`` physics substeps, substep ``k`` with the horizontal force ``forces[k]``
+    (world x, y, N; e.g. :meth:`PushSchedule.forces`) on ``body``: each run of equal forces in
+    one ``mj_step`` call (which releases the GIL)."""
+    xfrc = data.xfrc_applied[body]
+    k, n = 0, len(forces)
+    while k < n:
+        f, j = forces[k], k + 1
+        while j < n and forces[j] == f:
+            j += 1
+        xfrc[:2] = f
+        mujoco.mj_step(model, data, j - k)
+        k = j
 
 
 @dataclass

@@ -40,7 +40,12 @@ from lipgym.envs.command import command_from_option
 from lipgym.envs.config import ACTION_SIZES, WalkEnvConfig, make_config
 from lipgym.envs.measure import WalkMeasurements
 from lipgym.envs.observation import ObservationLayout
-from lipgym.envs.perturbations import DomainRandomizer, PushSchedule, RoughTerrain
+from lipgym.envs.perturbations import (
+    DomainRandomizer,
+    PushSchedule,
+    RoughTerrain,
+    step_with_forces,
+)
 from lipgym.gait import Command
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
 
@@ -290,16 +295,8 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
     def _physics_tick(self) -> None:
         """The tick's physics substeps with their push forces (runs of equal forces in one
         ``mj_step`` call, which releases the GIL); flags the env unstable on a non-finite state."""
-        model, data, forces = self.model, self.data, self._forces
-        xfrc = data.xfrc_applied[self.robot.pelvis_id]
-        k, n = 0, len(forces)
-        while k < n:
-            f, j = forces[k], k + 1
-            while j < n and forces[j] == f:
-                j += 1
-            xfrc[:2] = f
-            mujoco.mj_step(model, data, j - k)
-            k = j
+        data = self.data
+        step_with_forces(self.model, data, self.robot.pelvis_id, self._forces)
         if not math.isfinite(float(data.qpos.sum())):
             self._unstable = True
 
