@@ -15,7 +15,8 @@ machine hits every row alike):
   tick are recorded, then fresh copies of their states are stepped through those controls on 1
   and on T threads. The replay ends on the env's own final states bit for bit (checked), so it
   is exactly the env's physics without its controller, observation and reward; held controls
-  freeze a walking robot into a lighter state to simulate than walking (fewer contact changes);
+  freeze a walking robot into a pose that is lighter to simulate (fewer solver iterations and
+  contacts per ``mj_step``);
 - ``vector N``: ``gym.make_vec(..., num_envs=N, vectorization_mode="vector_entry_point")``
   over T worker processes (its default on T CPUs), zero actions, and the memory it added (PSS
   of the main process and the workers, MiB); and N = 16 in one process with T physics threads
