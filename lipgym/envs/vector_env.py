@@ -368,10 +368,9 @@ class G1WalkVectorEnv(VectorEnv):
             raise RuntimeError("call reset() before step()")
         a = check_actions(actions, self.num_envs, self.action_size)
         n = self.num_envs
-        resetting = (
-            self._autoreset.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        )
         active = self._stepping()
+        # "NextStep": the robots this step resets instead of stepping
+        resetting = ~active if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
         stepping = np.flatnonzero(active).tolist()
         envs = self.envs
         for i in stepping:
