@@ -62,7 +62,12 @@ from agents.training.run_config import (
     now,
 )
 from agents.training.safe_checkpoint import has_safe, load_safe, require_trusted, sign_run
-from agents.training.vec_env import DEFAULT_SPIN_S, VEC_ENV_KINDS, make_vec_env
+from agents.training.vec_env import (
+    DEFAULT_SPIN_S,
+    VEC_ENV_KINDS,
+    check_same_stack,
+    make_vec_env,
+)
 from agents.versions import versions
 from lipgym.control import preset_name
 from lipgym.envs import make_config
@@ -325,12 +330,13 @@ def main(argv: list[str] | None = None) -> Path:
 
     # a resumed part of a run gets fresh episodes: its env seeds start past the steps already taken
     env_seed = seed if resume_from is None else seed + 1_000_003 * len(config["resumed"])
+    kind = "dummy" if args.no_subproc else args.vec_env
     venv = make_vec_env(
         env_id,
         n_envs,
         env_seed,
         env_kwargs,
-        kind="dummy" if args.no_subproc else args.vec_env,
+        kind=kind,
         pin=not args.no_pin,
         spin_s=1e-3 * args.worker_spin_ms,
         num_workers=args.vec_workers,
@@ -339,8 +345,17 @@ def main(argv: list[str] | None = None) -> Path:
     # one env per evaluation episode, each reseeded (seed + 10000 + i) before every evaluation
     # and running exactly one episode: the same episodes every time, whatever the policy does
     # (one env running them in a row would draw each episode's pushes after the previous one's
-    # observation noise, so the episodes after the first would depend on how long it lasted)
-    eval_env = make_vec_env(env_id, args.eval_episodes, seed + 10_000, eval_kwargs, subproc=False)
+    # observation noise, so the episodes after the first would depend on how long it lasted).
+    # It is wrapped as the training env is (the batched env's VecMonitor included), in this
+    # process: SB3 syncs the VecNormalize statistics by walking both stacks level by level.
+    eval_env = make_vec_env(
+        env_id,
+        args.eval_episodes,
+        seed + 10_000,
+        eval_kwargs,
+        kind="batched" if kind == "batched" else "dummy",
+        num_workers=1,
+    )
     norm = hp.get("normalize")
     if resume_from is not None:
         if norm:
@@ -378,6 +393,7 @@ def main(argv: list[str] | None = None) -> Path:
             norm_reward=False,
             **{k: v for k, v in norm.items() if k != "norm_reward"},
         )
+    check_same_stack(venv, eval_env)  # a mismatch fails here, not at the first evaluation
     per_env = max(1, n_envs)
     callbacks = CallbackList(
         [

@@ -13,7 +13,8 @@ machine (2 vCPUs here, see ``docs/benchmarks.md``):
   cold, idled vCPU and its next env step costs ≈ 10–20 % more. During a PPO update (seconds)
   the workers block after ``spin_s`` as usual.
 
-Use :func:`make_vec_env` (``train.py`` and ``benchmarks/bench_env.py`` do).
+Use :func:`make_vec_env` (``train.py`` and ``benchmarks/bench_env.py`` do), and
+:func:`check_same_stack` on a training env and its evaluation env before training.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 import gymnasium as gym
-from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import CloudpickleWrapper
 from stable_baselines3.common.vec_env.subproc_vec_env import _worker
 
@@ -164,3 +165,27 @@ def make_vec_env(
         vec_env_cls=cls,
         vec_env_kwargs=kwargs,
     )
+
+
+def wrapper_stack(venv: VecEnv) -> list[str]:
+    """The names of the ``VecEnvWrapper`` classes around ``venv``'s base env, outermost first."""
+    names = []
+    while isinstance(venv, VecEnvWrapper):
+        names.append(type(venv).__name__)
+        venv = venv.venv
+    return names
+
+
+def check_same_stack(train_env: VecEnv, eval_env: VecEnv) -> None:
+    """Raise ``ValueError`` unless ``eval_env`` is wrapped as ``train_env`` is, level by level.
+
+    SB3's ``EvalCallback`` copies the VecNormalize statistics by walking both stacks in step
+    (``sync_envs_normalization``): a stack of another depth fails there, at the first
+    evaluation, after the training steps before it. This check fails before any step.
+    """
+    train, evaluation = wrapper_stack(train_env), wrapper_stack(eval_env)
+    if train != evaluation:
+        raise ValueError(
+            f"the evaluation env must be wrapped as the training env: training "
+            f"{' > '.join(train) or 'no wrapper'}, evaluation {' > '.join(evaluation) or 'no wrapper'}"
+        )
