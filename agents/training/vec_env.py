@@ -183,9 +183,10 @@ def check_same_stack(train_env: VecEnv, eval_env: VecEnv) -> None:
     (``sync_envs_normalization``): a stack of another depth fails there, at the first
     evaluation, after the training steps before it. This check fails before any step.
     """
-    train, evaluation = wrapper_stack(train_env), wrapper_stack(eval_env)
+    envs = (train_env, eval_env)
+    train, evaluation = (" > ".join(wrapper_stack(e)) or "no wrapper" for e in envs)
     if train != evaluation:
         raise ValueError(
-            f"the evaluation env must be wrapped as the training env: training "
-            f"{' > '.join(train) or 'no wrapper'}, evaluation {' > '.join(evaluation) or 'no wrapper'}"
+            f"the evaluation env must be wrapped as the training env: training {train}, "
+            f"evaluation {evaluation}"
         )
