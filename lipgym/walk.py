@@ -11,7 +11,7 @@ the command for ``--duration`` seconds, then stops and stands for ``--stand`` se
 one constant force at the pelvis for 0.1 s; ``--push-phase P`` starts it at the fraction ``P`` of
 the stride from the lift-off of step ``--push-step`` (default 4; the push benchmark's phase),
 ``--push-dir`` takes a direction in degrees from the forward axis (counter-clockwise) or one of
-the axes. ``--preset`` picks the controller (default: the registered ``sidestep``).
+the axes. ``--preset`` picks the controller (default: the registered ``cadence``).
 """
 
 from __future__ import annotations
@@ -30,7 +30,8 @@ from numpy.typing import NDArray
 from lipgym.control import DEFAULT_PRESET, AnalyticalController, ControllerConfig, controller_preset
 from lipgym.control.controller import pelvis_tilt
 from lipgym.control.stabilizer import clip_to_support
-from lipgym.gait import Command
+from lipgym.gait import Command, check_plannable
+from lipgym.gait.cadence import range_corners
 from lipgym.metrics import path_length
 from lipgym.render import TrackingRenderer
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
@@ -354,8 +355,13 @@ def main(argv: list[str] | None = None) -> dict:
             push_time = push_phase_time(config, args.push_phase, args.push_step)
         push_unit(args.push_dir)
         commands = ()
-        if args.joystick is not None:
+        if args.joystick is None:  # a command the gait cannot plan is refused, never clipped
+            command = Command(args.speed, args.lateral, args.yaw_rate)
+            check_plannable(command, config.gait, "--speed, --lateral, --yaw-rate")
+        else:
             r = args.joystick_ranges
+            for command in range_corners(r[0:2], r[2:4], r[4:6]):
+                check_plannable(command, config.gait, "--joystick-ranges: the corner command")
             commands = joystick_commands(
                 args.duration, args.joystick, vx=r[0:2], vy=r[2:4], yaw_rate=r[4:6]
             )

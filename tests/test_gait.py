@@ -58,7 +58,7 @@ def test_forward_footsteps():
 
 
 def test_lateral_and_turning_keep_feet_apart():
-    gp = planner(Command(0.0, 0.1, 0.0))
+    gp = planner(Command(0.0, 0.07, 0.0))  # 0.112 m per stride: within max_step_lateral
     gp_turn = planner(Command(0.1, 0.0, 0.4))
     for g in (gp, gp_turn):
         steps = g.plan.placements

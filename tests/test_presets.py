@@ -67,7 +67,7 @@ def test_every_preset_has_its_registered_ids(env_id):
 
 def test_the_registered_ids_walk_on_the_default_preset():
     for env_id in ("lipgym/G1Walk-v0", "lipgym/G1WalkPush-v0"):
-        assert PRESET_ENV_IDS[env_id][0] == DEFAULT_PRESET == "sidestep"
+        assert PRESET_ENV_IDS[env_id][0] == DEFAULT_PRESET == "cadence"
     # the controller config's own defaults are the classic preset, which keeps its own ids
     assert CONTROLLER_PRESETS["classic"] == ControllerConfig()
     assert env_id_for("classic") == "lipgym/G1WalkClassic-v0"

@@ -57,7 +57,7 @@ def _planner(gain: float, command: Command) -> GaitPlanner:
 
 
 def test_compensated_plan_drives_the_lip_with_the_reference_less_the_term():
-    gp = _planner(K, Command(0.5))
+    gp = _planner(K, Command(0.4))
     t = 0.0
     while t < 3.0:  # walk the planner into its steady gait, replanning as a controller would
         gp.update(t)
@@ -97,7 +97,7 @@ def test_zero_gain_is_the_plain_lip_plan():
 
 
 def test_compensated_plan_starts_at_the_state_and_stays_c1_across_replans():
-    gp = _planner(K, Command(0.5))
+    gp = _planner(K, Command(0.4))
     t = 0.0
     while t < 4.0:
         old = gp.plan

@@ -4,7 +4,7 @@
 controller=step-timing-dcm4`` on the command line) gives that controller; dotted options such as
 ``controller.stabilizer.dcm_gain=5.0`` apply on top of the preset. Every preset has its own
 registered env ids (:data:`lipgym.envs.ENV_IDS`); ``lipgym/G1Walk-v0`` and
-``lipgym/G1WalkPush-v0`` walk on :data:`DEFAULT_PRESET` (``sidestep``, the benchmark's
+``lipgym/G1WalkPush-v0`` walk on :data:`DEFAULT_PRESET` (``cadence``, the benchmark's
 plan-only). :class:`ControllerConfig`'s own defaults are the ``classic`` preset: a stored config
 without a field the controller has since gained reads as the controller it was written for.
 
@@ -42,8 +42,18 @@ preset                 the controller
                        (``gait.max_step_lateral``, 0.12 before: 0.2 m/s sideways on
                        0.49 s steps), the lateral speed and the turning rate of the
                        footsteps changing by at most 0.1 m/s and 0.2 rad/s per step
-                       (``gait.max_lateral_change``, ``gait.max_turn_change``). Registered
-                       (:data:`DEFAULT_PRESET`)
+                       (``gait.max_lateral_change``, ``gait.max_turn_change``): plans
+                       up to 0.71 m/s forward, 0.2 m/s sideways, 0.71 rad/s turning.
+                       Registered before ``cadence``
+``cadence``            ``sidestep`` with its step timing scheduled by the command
+                       (:mod:`lipgym.gait.cadence`): above 0.6 m/s forward the steps
+                       shorten as ``sqrt(0.6 / v)`` (to 0.38 s at 1 m/s, 0.38 m long,
+                       ``gait.max_step_forward`` 0.42 m), and a sideways or turning
+                       command past a per-step limit gets shorter steps, down to 0.3 s
+                       (``gait.min_step_duration``); the recovery's reach is at least
+                       the commanded step plus 0.1 m (``recovery.reach_margin``). Plans
+                       every command of :data:`lipgym.envs.command.COMMAND_LIMITS`.
+                       Registered (:data:`DEFAULT_PRESET`)
 =====================  ==================================================================
 """
 
@@ -68,7 +78,7 @@ __all__ = [
 ]
 
 #: the preset of the registered env ids (``lipgym/G1Walk-v0``): the benchmark's plan-only
-DEFAULT_PRESET = "sidestep"
+DEFAULT_PRESET = "cadence"
 #: the preset that is :class:`ControllerConfig`'s own defaults (a stored config's base)
 CLASSIC_PRESET = "classic"
 
@@ -116,6 +126,17 @@ CONTROLLER_PRESETS["sidestep"] = dataclasses.replace(
     gait=dataclasses.replace(
         _STANCE_YAW.gait, max_step_lateral=0.2, max_lateral_change=0.1, max_turn_change=0.2
     ),
+)
+
+_SIDESTEP = CONTROLLER_PRESETS["sidestep"]
+#: the cadence schedule of the preset: above this forward speed (m/s) the steps shorten
+CADENCE_SPEED = 0.6
+CONTROLLER_PRESETS["cadence"] = dataclasses.replace(
+    _SIDESTEP,
+    gait=dataclasses.replace(
+        _SIDESTEP.gait, cadence_speed=CADENCE_SPEED, min_step_duration=0.3, max_step_forward=0.42
+    ),
+    recovery=dataclasses.replace(_SIDESTEP.recovery, reach_margin=0.1),
 )
 
 

@@ -69,6 +69,7 @@ from numpy.typing import NDArray
 from lipgym.control.recovery_config import RecoveryConfig
 from lipgym.control.step_basis import min_norm_box, transfer_value
 from lipgym.gait import GaitConfig, GaitPlanner
+from lipgym.gait.cadence import step_timing
 from lipgym.gait.footsteps import place
 
 __all__ = ["RecoveryConfig", "RecoveryDecision", "RecoveryStepper"]
@@ -213,7 +214,7 @@ class RecoveryStepper:
         rel_f = r.T @ (pl[f].xy - ref_step.xy)
         ahead, behind = cfg.reach_forward, cfg.reach_backward
         if cfg.reach_margin > 0.0:  # room beyond the commanded step (m)
-            advance = planner.command.vx * gait.step_duration
+            advance = planner.command.vx * step_timing(planner.command, gait).duration
             ahead = max(ahead, advance + cfg.reach_margin)
             behind = max(behind, -advance + cfg.reach_margin)
         box = np.array([[-behind, cfg.min_width], [ahead, cfg.max_width]])
@@ -323,7 +324,8 @@ class RecoveryStepper:
                 p_stop, t_stop = pl[f + 1].xy, plan.t_land[f + 1]
             else:
                 p_stop = place(pl[f].path, 1 - pl[f].side, gait).xy
-                t_stop = plan.t_land[f] + plan.transfers[f] + gait.single_support
+                single = step_timing(planner.command, gait).single_support
+                t_stop = plan.t_land[f] + plan.transfers[f] + single
             s_stop = transfer_value(t - t_stop, gait.stop_duration, om, gait.transfer) * g2
             mid = 0.5 * (pl[f].xy + p_stop)
             err_s = xi[None, :] - z_fixed - term_f[None, :] * s_f[:, None]

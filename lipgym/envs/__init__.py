@@ -3,15 +3,17 @@
 Registered ids (``import lipgym`` registers them):
 
 - ``lipgym/G1Walk-v0``: flat ground, a velocity command per episode, 50 Hz, 1000 steps, on the
-  controller preset :data:`lipgym.control.DEFAULT_PRESET` (``sidestep``).
+  controller preset :data:`lipgym.control.DEFAULT_PRESET` (``cadence``).
 - ``lipgym/G1WalkPush-v0``: the same with random pushes, domain randomization (friction, link
-  masses, torso mass, PD gains), one-tick actuator latency and observation noise.
+  masses, torso mass, PD gains), one-tick actuator latency (``latency=1``) and observation
+  noise.
 - the same two on each other controller preset (:mod:`lipgym.control.presets`):
   ``lipgym/G1WalkClassic-v0`` (the controller registered before ``quick-recovery``: 0.8 s steps,
   fixed footsteps), ``lipgym/G1WalkStepAdjust-v0``, ``lipgym/G1WalkStepTiming-v0``,
   ``lipgym/G1WalkStepTimingDCM4-v0``, ``lipgym/G1WalkRecovery-v0``,
   ``lipgym/G1WalkQuickRecovery-v0``, ``lipgym/G1WalkCrossOver-v0`` (registered before
-  ``sidestep``), ``lipgym/G1WalkSwingZMP-v0``, ``lipgym/G1WalkStanceYaw-v0`` and their
+  ``sidestep``), ``lipgym/G1WalkSwingZMP-v0``, ``lipgym/G1WalkStanceYaw-v0``,
+  ``lipgym/G1WalkSidestep-v0`` (registered before ``cadence``) and their
   ``G1WalkPush...`` twins (:data:`PRESET_ENV_IDS`).
 
 ``gym.make_vec(id, num_envs=N, vectorization_mode="vector_entry_point", **overrides)`` gives
@@ -55,7 +57,7 @@ __all__ = [
     "register_envs",
 ]
 
-PUSH_PERTURBATION = PerturbationConfig(push=True, randomize=True, latency=True)
+PUSH_PERTURBATION = PerturbationConfig(push=True, randomize=True, latency=1)
 
 #: the id suffix of each controller preset but the default: ``lipgym/G1Walk<suffix>-v0``
 _PRESET_SUFFIX = {
@@ -68,6 +70,7 @@ _PRESET_SUFFIX = {
     "cross-over": "CrossOver",
     "swing-zmp": "SwingZMP",
     "stance-yaw": "StanceYaw",
+    "sidestep": "Sidestep",
 }
 
 #: env id → (controller preset, pushes and randomization on)

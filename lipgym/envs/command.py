@@ -4,9 +4,18 @@ A command is 3 values in the robot's heading frame: ``vx`` (forward speed, m/s),
 speed, positive to the left, m/s) and ``yaw_rate`` (turning rate, counter-clockwise seen from
 above, rad/s), as :class:`lipgym.gait.Command`.
 
-:data:`COMMAND_LIMITS` is what the controller supports: the bounds of the sampling ranges of
-:class:`~lipgym.envs.config.WalkEnvConfig` (``vx_range`` within ``COMMAND_LIMITS["vx"]``, etc.)
-and of a command given to ``reset(options={"command": (vx, vy, yaw_rate)})``.
+Two tables, for two questions:
+
+- :data:`COMMAND_LIMITS` is what the env **accepts**: the bounds of the sampling ranges of
+  :class:`~lipgym.envs.config.WalkEnvConfig` (``vx_range`` within ``COMMAND_LIMITS["vx"]``, etc.)
+  and of a command given to ``reset(options={"command": (vx, vy, yaw_rate)})`` — the range
+  pure-RL humanoid policies are commanded over. Within it, a command must also be one the
+  env's controller can **plan** (:func:`lipgym.gait.cadence.check_plannable`: its footsteps'
+  mean velocity is the command); one it cannot is refused with an error naming the gait limit,
+  never clipped.
+- :data:`PRIOR_ENVELOPE` is where the analytical controller alone (plan-only, the registered
+  preset) is measured to **hold**; the registered env's default sampling ranges lie inside it.
+  Past it lies what a residual policy is for (``evaluate.py --suite envelope`` measures there).
 """
 
 from __future__ import annotations
@@ -18,19 +27,35 @@ from typing import Any
 import numpy as np
 
 from lipgym.errors import ConfigError
-from lipgym.gait import Command
+from lipgym.gait import Command, GaitConfig, check_plannable
+from lipgym.gait.cadence import range_corners
 
-__all__ = ["COMMAND_LIMITS", "COMMAND_UNITS", "command_from_option"]
+__all__ = [
+    "COMMAND_LIMITS",
+    "COMMAND_UNITS",
+    "PRIOR_ENVELOPE",
+    "check_range_plannable",
+    "command_from_option",
+]
 
 COMMAND_LIMITS: MappingProxyType[str, tuple[float, float]] = MappingProxyType(
+    {"vx": (-0.3, 1.0), "vy": (-0.3, 0.3), "yaw_rate": (-1.0, 1.0)}
+)
+"""Closed interval of each command component the env accepts (m/s, m/s, rad/s); the config
+field of its sampling range is ``f"{name}_range"``. The registered controller plans every
+command in it (its step timing scheduled by speed, :mod:`lipgym.gait.cadence`); an older preset
+with fixed step timing plans less, and says so."""
+
+PRIOR_ENVELOPE: MappingProxyType[str, tuple[float, float]] = MappingProxyType(
     {"vx": (-0.1, 0.6), "vy": (-0.2, 0.2), "yaw_rate": (-0.5, 0.5)}
 )
-"""Closed interval of each command component the controller supports (m/s, m/s, rad/s); the
-config field of its sampling range is ``f"{name}_range"``. They are the walker's measured
-envelope (plan-only on the registered preset, ``docs/walking.md``): forward 0.5 m/s for 60 s
-on 20 of 20 seeds and 0.6 m/s, its edge, on 19 of 20 episodes of 20 s; sideways 0.2 m/s on 20
-of 20 (0.21 m/s reached); turning in place 0.5 rad/s on 20 of 20; a random joystick within
-these ranges (backward down to 0.1 m/s), redrawn every 3–5 s, walks 60 s on 20 of 20 seeds."""
+"""Closed interval of each command component where plan-only on the registered preset holds
+(m/s, m/s, rad/s), as measured (``docs/walking.md``, ``docs/results.md``): forward 0.5 m/s
+for 60 s on 20 of 20 seeds and 0.6 m/s, its edge, on 19 of 20 episodes of 20 s; sideways 0.2
+m/s on 20 of 20 (0.21 m/s reached); turning in place 0.5 rad/s on 20 of 20; a random joystick
+within these ranges (backward down to 0.1 m/s), redrawn every 3–5 s, walks 60 s on 20 of 20
+seeds. Beyond it (the envelope suites: 0.7–1.0 m/s, sideways 0.3 m/s, turning 1 rad/s) plan-only
+falls or falls short of the command."""
 
 COMMAND_UNITS: MappingProxyType[str, str] = MappingProxyType(
     {"vx": "m/s", "vy": "m/s", "yaw_rate": "rad/s"}
@@ -69,3 +94,21 @@ def command_from_option(value: Any, name: str = 'options["command"]') -> Command
                 f"[{lo:g}, {hi:g}] {unit}"
             )
     return Command(*arr.tolist())
+
+
+def check_range_plannable(
+    vx_range: tuple[float, float],
+    vy_range: tuple[float, float],
+    yaw_rate_range: tuple[float, float],
+    gait: GaitConfig,
+) -> None:
+    """Raise :class:`~lipgym.gait.cadence.UnplannableCommand` (a ``ConfigError``) naming the
+    sampling ranges, the corner command and the gait limit where ``gait`` cannot plan a command
+    of the box ``vx_range × vy_range × yaw_rate_range`` (m/s, m/s, rad/s)."""
+    for command in range_corners(vx_range, vy_range, yaw_rate_range):
+        check_plannable(
+            command,
+            gait,
+            f"vx_range {vx_range}, vy_range {vy_range}, yaw_rate_range {yaw_rate_range}: "
+            "their corner command",
+        )

@@ -14,12 +14,13 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from lipgym.control import DEFAULT_PRESET, ControllerConfig, controller_preset
-from lipgym.envs.command import COMMAND_LIMITS
+from lipgym.envs.command import COMMAND_LIMITS, check_range_plannable
 from lipgym.errors import ConfigError
 
 __all__ = [
     "ACTIONS",
     "ACTION_SIZES",
+    "MAX_LATENCY",
     "PerturbationConfig",
     "RewardWeights",
     "WalkEnvConfig",
@@ -29,6 +30,7 @@ __all__ = [
 
 ACTIONS = ("joint", "plan", "hybrid")
 ACTION_SIZES = {"joint": 12, "plan": 4, "hybrid": 16}  # action dimension of each action space
+MAX_LATENCY = 3  # control ticks: the most actuator latency PerturbationConfig.latency takes
 
 
 def _range(name: str, value: tuple[float, float], lo: float, hi: float) -> None:
@@ -52,6 +54,18 @@ def _in(name: str, value: float, lo: float, hi: float) -> None:
 def _bool(name: str, value: object) -> None:
     if not isinstance(value, bool):
         raise ConfigError(f"{name} must be True or False, got {value!r}")
+
+
+def _latency(value: object) -> int:
+    """``latency`` as an int number of control ticks (``True``/``False``: 1/0)."""
+    if isinstance(value, bool):
+        return int(value)
+    if not isinstance(value, numbers.Integral) or not 0 <= value <= MAX_LATENCY:
+        raise ConfigError(
+            f"latency must be an integer number of control ticks in [0, {MAX_LATENCY}] "
+            f"(True/False: 1/0), got {value!r}"
+        )
+    return int(value)
 
 
 @dataclass(frozen=True)
@@ -107,7 +121,10 @@ class PerturbationConfig:
         mass_scale_range: every link's mass scaled by one factor each (±10 % by default when on).
         torso_mass_offset_range: extra mass on the torso (kg).
         kp_scale_range: scale of the leg position gains (and of the damping with them).
-        latency: one control tick of actuator latency (the ctrl applied is the previous tick's).
+        latency: actuator latency in controller ticks, 0 to :data:`MAX_LATENCY` (0: none): the
+            ctrl applied at tick ``k`` is the one computed at tick ``max(0, k − latency)`` (the
+            first ticks of an episode apply its first ctrl). ``True``/``False`` (configs stored
+            before it counted ticks) are read as 1/0; the field holds the int.
         terrain: ``"flat"`` or ``"rough"``: a heightfield floor of smooth random bumps, new every
             episode, flat around the start (:class:`lipgym.envs.perturbations.RoughTerrain`).
         rough_amplitude: peak height of the rough heightfield (m), bumps in ±amplitude.
@@ -125,13 +142,14 @@ class PerturbationConfig:
     mass_scale_range: tuple[float, float] = (0.9, 1.1)
     torso_mass_offset_range: tuple[float, float] = (-1.0, 2.0)
     kp_scale_range: tuple[float, float] = (0.9, 1.1)
-    latency: bool = False
+    latency: int = 0
     terrain: str = "flat"
     rough_amplitude: float = 0.02
 
     def __post_init__(self) -> None:
-        for name in ("push", "randomize", "latency"):
+        for name in ("push", "randomize"):
             _bool(name, getattr(self, name))
+        object.__setattr__(self, "latency", _latency(self.latency))
         _in("push_probability", self.push_probability, 0.0, 1.0)
         _range("push_impulse_range", self.push_impulse_range, 0.0, 100.0)
         _range("push_angle_range", self.push_angle_range, -2 * math.pi, 2 * math.pi)
@@ -175,7 +193,7 @@ class WalkEnvConfig:
             the name of a preset (:data:`lipgym.control.CONTROLLER_PRESETS`: ``"classic"``,
             ``"cross-over"``, ``"step-timing-dcm4"``, ...), replaced by its config.
             Default: the registered preset (:data:`lipgym.control.DEFAULT_PRESET`,
-            ``"sidestep"``); :class:`ControllerConfig`'s own defaults are ``"classic"``.
+            ``"cadence"``); :class:`ControllerConfig`'s own defaults are ``"classic"``.
     """
 
     prior: str = "plan"
@@ -218,8 +236,12 @@ class WalkEnvConfig:
         _in("none_action_scale", self.none_action_scale, 0.0, 3.0)
         _in("plan_zmp_scale", self.plan_zmp_scale, 0.0, 0.2)
         _in("plan_step_scale", self.plan_step_scale, 0.0, 0.3)
-        for key, (lo, hi) in COMMAND_LIMITS.items():  # what the controller supports
+        for key, (lo, hi) in COMMAND_LIMITS.items():  # what the env accepts
             _range(f"{key}_range", getattr(self, f"{key}_range"), lo, hi)
+        # ... and what its controller can plan (the box's corners are the hardest commands)
+        check_range_plannable(
+            self.vx_range, self.vy_range, self.yaw_rate_range, self.controller.gait
+        )
         _in("control_dt", self.control_dt, 0.002, 0.1)
         ratio = self.control_dt / self.controller.control_dt
         if abs(ratio - round(ratio)) > 1e-6 or round(ratio) < 1:

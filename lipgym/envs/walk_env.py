@@ -17,7 +17,8 @@ every episode from the env's RNG); the controller still plans on flat ground at 
 
 The episode's command is sampled from the config's ranges, or given as
 ``reset(options={"command": (vx, vy, yaw_rate)})`` (m/s, m/s, rad/s; checked against
-:data:`~lipgym.envs.command.COMMAND_LIMITS`). The observation, reward and termination of a step
+:data:`~lipgym.envs.command.COMMAND_LIMITS`, and refused where the controller cannot plan it:
+:func:`lipgym.gait.cadence.check_plannable`). The observation, reward and termination of a step
 are computed by :class:`~lipgym.envs.measure.WalkMeasurements`, a mixin of this env.
 """
 
@@ -46,7 +47,7 @@ from lipgym.envs.perturbations import (
     RoughTerrain,
     step_with_forces,
 )
-from lipgym.gait import Command
+from lipgym.gait import Command, check_plannable
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
 
 __all__ = ["G1WalkEnv"]
@@ -155,7 +156,8 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         self.command = Command()
         self._steps = 0
         self._last_action = np.zeros(self.action_size)
-        self._prev_ctrl: NDArray[np.float64] | None = None
+        # the ctrl of the last ``latency`` ticks and this one's: the applied ctrl is the oldest
+        self._ctrl_hist: collections.deque = collections.deque(maxlen=cfg.perturbation.latency + 1)
         self._started = False
         self._com_hist: collections.deque = collections.deque()
         self._step_offset = np.zeros(2)
@@ -180,8 +182,10 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         super().reset(seed=seed)
         cfg, rng = self.config, self.np_random
         options = options or {}
-        if "command" in options:  # checked: 3 finite values within COMMAND_LIMITS
-            self.command = command_from_option(options["command"])
+        if "command" in options:  # checked: 3 finite values within COMMAND_LIMITS, plannable
+            command = command_from_option(options["command"])
+            check_plannable(command, cfg.controller.gait, 'options["command"]')
+            self.command = command
         else:
             self.command = Command(
                 float(rng.uniform(*cfg.vx_range)),
@@ -208,7 +212,7 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         self._noise_rng = np.random.default_rng(int(rng.integers(2**63)))
         self._steps = 0
         self._last_action = np.zeros(self.action_size)
-        self._prev_ctrl = None
+        self._ctrl_hist.clear()
         self._com_hist.clear()
         self._step_offset = np.zeros(2)
         self._step_index = -1
@@ -269,9 +273,10 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         self._apply_control(out.ctrl, out.ref.pelvis_yaw)
 
     def _apply_control(self, ctrl_plan: NDArray[np.float64], heading: float) -> None:
-        """The controller's tick output ``ctrl_plan`` (nu,) with the residual (and latency)
-        into ``data.ctrl``; the push force of each substep of the tick (``heading``: the plan's
-        pelvis yaw, rad) into ``self._forces``."""
+        """The controller's tick output ``ctrl_plan`` (nu,) with the residual into
+        ``data.ctrl``, ``perturbation.latency`` ticks late (the episode's first ctrl until
+        then); the push force of each substep of the tick (``heading``: the plan's pelvis yaw,
+        rad) into ``self._forces``."""
         cfg, data, ctl = self.config, self.data, self.controller
         ctrl = ctrl_plan.copy()
         if cfg.prior == "none":
@@ -279,9 +284,9 @@ class G1WalkEnv(WalkMeasurements, gym.Env):
         elif cfg.action != "plan":
             ctrl[self._leg_act] += cfg.residual_scale * self._joint
         applied = ctrl
-        if cfg.perturbation.latency:
-            applied = ctrl if self._prev_ctrl is None else self._prev_ctrl
-            self._prev_ctrl = ctrl
+        if cfg.perturbation.latency:  # tick k applies the ctrl of tick max(0, k − latency)
+            self._ctrl_hist.append(ctrl)
+            applied = self._ctrl_hist[0]
         data.ctrl[:] = applied
         # the push schedule sees each substep's start time as the simulation will have it
         # (MuJoCo advances data.time by one timestep per mj_step)

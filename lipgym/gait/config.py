@@ -76,6 +76,12 @@ class GaitConfig:
             :mod:`lipgym.gait.swing_zmp`): the CoM plan is the bounded solution for the ZMP
             reference minus this times the planned swing-foot acceleration, so the multibody
             ZMP stays on the reference (eq. 19). 0: the plain LIP plan.
+        cadence_speed: forward speed (m/s) above which the steps shorten as
+            ``sqrt(cadence_speed / |v_x|)``, and below which a command a per-step limit would
+            clip gets shorter steps instead, down to ``min_step_duration``
+            (:mod:`lipgym.gait.cadence`); 0: the nominal timing for every command.
+        min_step_duration: shortest step (s) the schedule plans.
+        max_swing_speed: fastest mean horizontal swing-foot speed (m/s) a step may need.
         transfer: ``"cubic"`` or ``"quintic"`` ZMP transfer polynomial in double support.
         horizon_steps: footsteps planned ahead of the current one (the plan ends with a stop).
         g: gravity (m/s²).
@@ -102,6 +108,9 @@ class GaitConfig:
     keep_out_width: float = 0.11
     correction_hold: float = 0.0
     swing_zmp_gain: float = 0.0
+    cadence_speed: float = 0.0
+    min_step_duration: float = 0.3
+    max_swing_speed: float = 2.5
     transfer: str = "quintic"
     horizon_steps: int = 8
     g: float = 9.81
@@ -128,6 +137,11 @@ class GaitConfig:
         _check("keep_out_width", self.keep_out_width, 0.0, self.step_width)
         _check("correction_hold", self.correction_hold, 0.0, 5.0)
         _check("swing_zmp_gain", self.swing_zmp_gain, 0.0, 0.05)
+        _check("cadence_speed", self.cadence_speed, 0.0, 5.0)
+        if self.cadence_speed > 0.0:
+            ds = self.double_support
+            _check("min_step_duration", self.min_step_duration, ds, 5.0, lo_open=True)
+        _check("max_swing_speed", self.max_swing_speed, 0.0, 20.0, lo_open=True)
         _check("horizon_steps", self.horizon_steps, 2, 100)
         _check("g", self.g, 0.0, 100.0, lo_open=True)
         if self.transfer not in ("cubic", "quintic"):

@@ -1,7 +1,8 @@
 """Footsteps from a velocity command: a unicycle path with the feet on either side of it.
 
 The path pose ``(x, y, θ)`` (the point between the feet and the heading) advances once per step by
-the command integrated over one step duration, in the heading frame, clipped to the step limits.
+the command integrated over one step duration (:func:`lipgym.gait.cadence.step_timing`: the
+nominal step, shorter for a fast command), in the heading frame, clipped to the step limits.
 A lateral command moves the path only on the steps of the leading foot (the foot on the side of
 motion steps out by ``2 v_y T``, the other closes in), so the feet never cross. Each foot lands on
 its side of the new path pose, ``step_width / 2`` away, with the path heading as its yaw.
@@ -16,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.gait.cadence import step_timing
 from lipgym.gait.config import Command, GaitConfig
 
 __all__ = [
@@ -126,7 +128,7 @@ def next_footstep(previous: Footstep, command: Command | None, config: GaitConfi
     path = previous.path
     if command is None:
         return place(path, side, config)
-    T = config.step_duration
+    T = step_timing(command, config).duration  # the nominal step, or shorter (cadence.py)
     vy = _toward(previous.lateral, command.vy, config.max_lateral_change)
     turn = _toward(previous.turn, command.yaw_rate, config.max_turn_change)
     dtheta = float(np.clip(turn * T, -config.max_step_yaw, config.max_step_yaw))

@@ -31,6 +31,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.gait.cadence import check_plannable, step_timing
 from lipgym.gait.config import Command, GaitConfig
 from lipgym.gait.footsteps import LEFT, Footstep, next_footstep, place, stance_path_pose
 from lipgym.gait.swing import SwingTrajectory, keep_out_via
@@ -73,6 +74,11 @@ class GaitPlanner:
         command: initial velocity command.
         first_swing: side that steps first (``LEFT``/``RIGHT``); default: the side the lateral
             command points to, else left.
+
+    Raises:
+        UnplannableCommand (a ``ConfigError``): for a ``command`` (here or in
+            :meth:`set_command`) whose footsteps no step timing of ``config`` can make reach it
+            (:func:`~lipgym.gait.cadence.check_plannable`): a command is never clipped silently.
     """
 
     def __init__(
@@ -88,6 +94,7 @@ class GaitPlanner:
     ) -> None:
         self.config = config
         self.command = command or Command()
+        check_plannable(self.command, config)
         self.stopping = False
         if first_swing is None:
             first_swing = LEFT if self.command.vy >= 0 else 1 - LEFT
@@ -118,12 +125,13 @@ class GaitPlanner:
         return self._t_land[k - 1] + self._transfers[k - 1]
 
     def _append(self, step: Footstep, before: tuple | None = None) -> None:
-        """Add ``step`` after the last placement, with its nominal timing and swing (the swing
-        ``before`` held at this index, ``(placements, t_lift, t_land, swings)`` of the horizon
-        before it was regenerated, where it would be the same)."""
+        """Add ``step`` after the last placement, with the command's step timing
+        (:func:`step_timing`) and its swing (the swing ``before`` held at this index,
+        ``(placements, t_lift, t_land, swings)`` of the horizon before it was regenerated,
+        where it would be the same)."""
         k = len(self._placements)
         t_lift = self._lift_time(k)
-        t_land = t_lift + self.config.single_support
+        t_land = t_lift + step_timing(self.command, self.config).single_support
         c = self.config
         self._placements.append(step)
         self._t_lift.append(t_lift)
@@ -350,7 +358,9 @@ class GaitPlanner:
         return self.plan
 
     def set_command(self, command: Command, t: float) -> WalkingPlan:
-        """New command from ``t`` on: footsteps not lifted yet are re-planned; C¹ reference."""
+        """New command from ``t`` on: footsteps not lifted yet are re-planned; C¹ reference
+        (:class:`~lipgym.gait.cadence.UnplannableCommand` for one it cannot plan, the plan kept)."""
+        check_plannable(command, self.config)
         self.command = command
         self.stopping = False
         self._extend(t)

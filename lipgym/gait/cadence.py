@@ -1,0 +1,153 @@
+"""Step timing scheduled by the command: cadence rising with speed, within the step limits.
+
+A step of duration ``T`` advances the walking path by ``v_x T`` forward, turns it by ``ω T``, and
+every second step (the leading foot's) moves it ``2 v_y T`` sideways (:func:`~lipgym.gait.
+footsteps.next_footstep`), so the footsteps' mean velocity is the command as long as none of
+these is clipped by a per-step limit of :class:`~lipgym.gait.config.GaitConfig`. With a fixed
+``T`` a fast command is clipped; the schedule instead shortens the step:
+
+- **cadence**: above ``cadence_speed`` the step lasts ``T_nom · sqrt(cadence_speed / |v_x|)``,
+  so step length and step frequency both grow as ``sqrt(|v_x|)`` (human walking scales so:
+  step length ∝ v^0.5 and cadence ∝ v^0.5 over the usual speeds);
+- **limits**: ``T`` is the longest duration at most that which keeps ``|v_x| T`` within
+  ``max_step_forward`` (``max_step_backward`` walking backward), ``2 |v_y| T`` within
+  ``max_step_lateral`` and ``|ω| T`` within ``max_step_yaw``;
+- the double support keeps its nominal duration; a step shorter than ``min_step_duration`` is
+  not planned, nor one whose swing would need a mean horizontal foot speed ``2 |v| T / T_single``
+  above ``max_swing_speed`` (it grows as the step shortens, so it is checked, not solved for):
+  such a command is **unplannable** and :func:`check_plannable` raises naming the limit.
+
+With ``cadence_speed = 0`` (the presets before the schedule) the timing is the nominal one for
+every command, and a command a per-step limit would clip is unplannable in the same way. Within
+the nominal envelope the schedule returns the nominal timing bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from lipgym.errors import ConfigError
+from lipgym.gait.config import Command, GaitConfig
+
+__all__ = [
+    "StepTiming",
+    "UnplannableCommand",
+    "check_plannable",
+    "range_corners",
+    "step_timing",
+]
+
+_TOL = 1e-9  # relative slack on a limit met exactly (m, rad)
+
+
+class UnplannableCommand(ConfigError):
+    """A command the gait cannot plan within its limits (the message names the limit)."""
+
+
+@dataclass(frozen=True)
+class StepTiming:
+    """The timing of a step (s): single support, then the double support after its landing."""
+
+    single_support: float
+    double_support: float
+
+    @property
+    def duration(self) -> float:
+        """Single plus double support (s), as :attr:`GaitConfig.step_duration`."""
+        return self.single_support + self.double_support
+
+
+def _bounds(command: Command, config: GaitConfig) -> list[tuple[float, str]]:
+    """Each per-step limit as the longest step duration (s) it allows, with its description."""
+    out: list[tuple[float, str]] = []
+    vx, vy, w = command.vx, command.vy, command.yaw_rate
+    if vx > 0.0:
+        out.append((config.max_step_forward / vx, f"max_step_forward {config.max_step_forward} m"))
+    elif vx < 0.0:
+        lim = config.max_step_backward
+        out.append((lim / -vx, f"max_step_backward {lim} m"))
+    if vy != 0.0:
+        lim = config.max_step_lateral
+        out.append((lim / (2.0 * abs(vy)), f"max_step_lateral {lim} m (per stride: 2 |vy| T)"))
+    if w != 0.0:
+        out.append((config.max_step_yaw / abs(w), f"max_step_yaw {config.max_step_yaw} rad"))
+    return out
+
+
+def _swing_speed(command: Command, config: GaitConfig, duration: float) -> float:
+    """The swing's mean horizontal foot speed (m/s) on steps of ``duration``: each foot travels
+    about ``2 |v| T`` (from a step behind to a step ahead) in the single support."""
+    single = duration - config.double_support
+    travel = 2.0 * math.hypot(command.vx, command.vy) * duration
+    return math.inf if single <= 0.0 else travel / single
+
+
+def _schedule(command: Command, config: GaitConfig) -> tuple[float, str | None]:
+    """The scheduled step duration (s) and the limit it cannot meet (None: plannable).
+
+    The per-step limits are upper bounds on the duration; the swing speed, ``2 |v| T / (T −
+    T_ds)``, only grows as the step shortens, so it is checked at the longest duration left.
+    """
+    nominal = config.step_duration
+    bounds = _bounds(command, config)
+    if config.cadence_speed > 0.0:
+        duration, floor = nominal, config.min_step_duration
+        if abs(command.vx) > config.cadence_speed:
+            duration = nominal * math.sqrt(config.cadence_speed / abs(command.vx))
+        duration = min([duration, *(b for b, _ in bounds)])
+        short = [d for b, d in bounds if b < floor * (1.0 - _TOL)]
+        where = f"at min_step_duration {floor:g} s"
+    else:
+        duration = nominal
+        short = [d for b, d in bounds if b < nominal * (1.0 - _TOL)]
+        where = f"at the fixed step duration {nominal:g} s"
+    if short:
+        return duration, f"{short[0]} {where}"
+    swing = _swing_speed(command, config, max(duration, config.min_step_duration))
+    if swing > config.max_swing_speed * (1.0 + _TOL):
+        return duration, f"max_swing_speed {config.max_swing_speed:g} m/s ({swing:.2f} m/s)"
+    return duration, None
+
+
+def step_timing(command: Command | None, config: GaitConfig) -> StepTiming:
+    """The timing of the steps planned for ``command`` (None, a stop: the nominal timing).
+
+    Within every limit at the nominal timing (and at or below ``cadence_speed``) it is
+    ``(config.single_support, config.double_support)`` exactly; an unplannable command gets the
+    shortest timing the schedule reaches (:func:`check_plannable` says why it falls short).
+    """
+    if command is None:
+        return StepTiming(config.single_support, config.double_support)
+    duration, _ = _schedule(command, config)
+    if duration == config.step_duration:
+        return StepTiming(config.single_support, config.double_support)
+    duration = max(duration, config.min_step_duration)
+    return StepTiming(duration - config.double_support, config.double_support)
+
+
+def check_plannable(command: Command, config: GaitConfig, name: str = "command") -> None:
+    """Raise :class:`UnplannableCommand` (a :class:`ConfigError`) where the footsteps planned
+    for ``command`` would fall short of it: a per-step limit that no step timing the gait
+    allows can meet. The message names the command, the limit and the timing."""
+    _, limit = _schedule(command, config)
+    if limit is not None:
+        raise UnplannableCommand(
+            f"{name} (vx {command.vx:g} m/s, vy {command.vy:g} m/s, yaw rate "
+            f"{command.yaw_rate:g} rad/s) cannot be planned: it needs more than {limit}"
+        )
+
+
+def range_corners(
+    vx_range: tuple[float, float],
+    vy_range: tuple[float, float],
+    yaw_rate_range: tuple[float, float],
+) -> list[Command]:
+    """The 8 corner commands of a sampling box: the hardest to plan of all the box holds (every
+    per-step limit and the swing speed grow with each component's magnitude)."""
+    return [
+        Command(vx, vy, w)
+        for vx in dict.fromkeys(vx_range)
+        for vy in dict.fromkeys(vy_range)
+        for w in dict.fromkeys(yaw_rate_range)
+    ]
