@@ -111,13 +111,14 @@ def test_inside_the_prior_envelope_the_registered_timing_is_the_nominal_one(vx, 
 
 
 def test_cadence_rises_with_speed_within_the_step_limits():
-    durations = [step_timing(Command(v), GAIT).duration for v in (0.6, 0.7, 0.8, 0.9, 1.0)]
-    assert durations[0] == GAIT.step_duration
-    assert np.all(np.diff(durations) < 0)  # shorter steps, faster
-    lengths = [v * d for v, d in zip((0.6, 0.7, 0.8, 0.9, 1.0), durations, strict=True)]
-    assert np.all(np.diff(lengths) > 0)  # and longer ones
-    assert lengths[-1] <= GAIT.max_step_forward
-    assert durations[-1] >= GAIT.min_step_duration
+    speeds = (0.5, GAIT.cadence_speed, 0.85, 0.9, 0.95, 1.0)
+    durations = [step_timing(Command(v), GAIT).duration for v in speeds]
+    assert durations[0] == durations[1] == GAIT.step_duration  # nominal up to cadence_speed
+    assert np.all(np.diff(durations[1:]) < 0)  # shorter steps, faster
+    lengths = [v * d for v, d in zip(speeds, durations, strict=True)]
+    assert np.all(np.diff(lengths) > -1e-12)  # and longer ones, up to the longest step
+    assert max(lengths) == pytest.approx(GAIT.max_step_forward)
+    assert min(durations) >= GAIT.min_step_duration
 
 
 def test_the_planner_times_its_steps_by_the_schedule():

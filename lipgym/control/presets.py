@@ -46,13 +46,15 @@ preset                 the controller
                        up to 0.71 m/s forward, 0.2 m/s sideways, 0.71 rad/s turning.
                        Registered before ``cadence``
 ``cadence``            ``sidestep`` with its step timing scheduled by the command
-                       (:mod:`lipgym.gait.cadence`): above 0.6 m/s forward the steps
-                       shorten as ``sqrt(0.6 / v)`` (to 0.38 s at 1 m/s, 0.38 m long,
-                       ``gait.max_step_forward`` 0.42 m), and a sideways or turning
+                       (:mod:`lipgym.gait.cadence`): above 0.8 m/s forward the steps
+                       shorten as ``sqrt(0.8 / v)``, within ``gait.max_step_forward``
+                       0.42 m (0.42 s, 0.42 m steps at 1 m/s), and a sideways or turning
                        command past a per-step limit gets shorter steps, down to 0.3 s
-                       (``gait.min_step_duration``); the recovery's reach is at least
-                       the commanded step plus 0.1 m (``recovery.reach_margin``). Plans
-                       every command of :data:`lipgym.envs.command.COMMAND_LIMITS`.
+                       (``gait.min_step_duration``); the recovery's reach at least the
+                       commanded step plus 0.1 m (``recovery.reach_margin``); pelvis
+                       attitude feedback 12 (``stabilizer.attitude_gain``, 3 before) and
+                       5 cm swings (``gait.swing_height``, 4 before): walks 0.7 m/s.
+                       Plans every command of :data:`lipgym.envs.command.COMMAND_LIMITS`.
                        Registered (:data:`DEFAULT_PRESET`)
 =====================  ==================================================================
 """
@@ -130,12 +132,17 @@ CONTROLLER_PRESETS["sidestep"] = dataclasses.replace(
 
 _SIDESTEP = CONTROLLER_PRESETS["sidestep"]
 #: the cadence schedule of the preset: above this forward speed (m/s) the steps shorten
-CADENCE_SPEED = 0.6
+CADENCE_SPEED = 0.8
 CONTROLLER_PRESETS["cadence"] = dataclasses.replace(
     _SIDESTEP,
     gait=dataclasses.replace(
-        _SIDESTEP.gait, cadence_speed=CADENCE_SPEED, min_step_duration=0.3, max_step_forward=0.42
+        _SIDESTEP.gait,
+        cadence_speed=CADENCE_SPEED,
+        min_step_duration=0.3,
+        max_step_forward=0.42,
+        swing_height=0.05,
     ),
+    stabilizer=dataclasses.replace(_SIDESTEP.stabilizer, attitude_gain=12.0),
     recovery=dataclasses.replace(_SIDESTEP.recovery, reach_margin=0.1),
 )
 
