@@ -1,6 +1,6 @@
 """Evaluate residual-policy checkpoints against the plan-only controller on fixed scenarios.
 
-    python evaluate.py [RUN_DIR_OR_CHECKPOINT ...] [--suite all|flat|speed|push|mismatch|rough,...]
+    python evaluate.py [RUN_DIR_OR_CHECKPOINT ...] [--suite all|envelope|flat|speed|push|...]
         [--episodes N] [--seed S] [--workers W] [--json out.json] [--csv out.csv] [--plot DIR]
 
 A thin command line over :mod:`agents.evaluation` (``python evaluate.py --help``; the options

@@ -1,7 +1,8 @@
 """``evaluate.py``: residual-policy checkpoints against the plan-only controller on fixed
 scenarios.
 
-    python evaluate.py [RUN_DIR_OR_CHECKPOINT ...] [--suite all|flat|speed|push|mismatch|rough,...]
+    python evaluate.py [RUN_DIR_OR_CHECKPOINT ...]
+        [--suite all|flat|speed|push|mismatch|rough|push-fixed-phase|envelope,...]
         [--episodes N] [--seed S] [--workers W] [--json out.json] [--csv out.csv] [--plot DIR]
         [--video DIR] [--env-kwargs JSON|k=v ...] [--max-episode-steps N] [--last N]
 
@@ -29,8 +30,18 @@ at two consecutive levels; a logistic J50 with its bootstrap CI, pooled and per 
 sector, and the paired comparison with plan-only), ``mismatch`` (torso mass +20 %, friction
 0.4, PD gains −20 %), ``rough`` (``terrain="rough"``), and ``push-fixed-phase`` (the sweeps at
 one instant, 30 % into the 4th single support: ``push-sagittal``, ``push-lateral``, 2–20 N·s,
-``--episodes`` per level; not in ``all``). Every survival rate carries its Wilson interval, the
-walking errors a bootstrap CI. ``--quick``: 3 episodes, 8 push draws, levels 4 N·s apart.
+``--episodes`` per level; not in ``all``). ``all`` is the standard set (flat, speed, push,
+mismatch, rough); ``envelope`` (not in ``all``; ``--suite all,envelope`` runs both) holds the
+commands and perturbations past the analytical controller's envelope: ``speed-0.7`` …
+``speed-1`` (straight, 30 s), ``sideways-0.3``, ``turning-1``, ``rough-3cm-0.3`` and
+``rough-3cm-0.5``, ``push-0.5`` (the push benchmark at 0.5 m/s, its own J50 and paired
+comparison beside ``push``'s), and ``mismatch-kp-60%``, ``mismatch-friction-0.2``,
+``mismatch-latency-2`` (two control ticks of actuator latency), pooled into their own figure
+apart from the standard mismatch's. A command an agent's controller cannot plan (an old
+preset's fixed 0.8 s steps at 0.9 m/s) is reported as not plannable for that agent, with the
+env's message (the report's ``not_plannable``); the others run it. Every survival rate carries
+its Wilson interval, the walking errors a bootstrap CI. ``--quick``: 3 episodes, 8 push draws,
+levels 4 N·s apart.
 Episode ``i`` of every agent, scenario and level has the env seed ``episode_seed(S, i)``, so the
 comparison is paired and ``--workers W`` gives the results of ``--workers 1``; so does
 ``--ray [ADDRESS]`` (each episode a Ray task, on a Ray instance started here or on a cluster,
@@ -63,6 +74,7 @@ from agents.evaluation.loading import shipped_checkpoints
 from agents.evaluation.report import print_report, write_csv, write_plots
 from agents.evaluation.runner import DEFAULT_BATCH, evaluate, write_videos
 from agents.evaluation.scenarios import (
+    ENVELOPE_PUSH_SPEED,
     EVAL_ENV,
     PUSH_EPISODES,
     PUSH_LEVEL_STEP,
@@ -102,7 +114,10 @@ def build_parser() -> argparse.ArgumentParser:
         "--suite",
         default="all",
         type=_suite_list,
-        help=f"one of {', '.join([*SUITES, 'all'])}, or a comma list (push,mismatch); default: all",
+        help=f"one of {', '.join([*SUITES, 'all'])}, or a comma list (push,mismatch); "
+        "all: the standard set (flat, speed, push, mismatch, rough); envelope (not in all): "
+        "the commands and perturbations past the analytical controller's envelope; "
+        "default: all",
     )
     p.add_argument(
         "--episodes",
@@ -121,7 +136,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--push-speed",
         type=float,
         default=PUSH_SPEED,
-        help=f"forward command of the push suites (m/s); default {PUSH_SPEED}",
+        help=f"forward command of the push suites (m/s); default {PUSH_SPEED} (the "
+        f"envelope's push-{ENVELOPE_PUSH_SPEED:g} walks at {ENVELOPE_PUSH_SPEED:g})",
     )
     p.add_argument(
         "--quick",

@@ -2,18 +2,24 @@
 
 Targets (same scenarios and seeds for both agents: every difference is a paired one):
 
-- the push benchmark (``push``): a J50 larger than plan-only's, decided by the paired bootstrap
-  CI of the difference (:func:`agents.evaluation.stats.paired_j50`): "better" or "worse" only
-  where the CI excludes 0, else "no measurable difference" (the target is then not met);
+- the push benchmarks (the swept scenarios: ``push``, the envelope's ``push-0.5``; each on its
+  own): a J50 larger than plan-only's, decided by the paired bootstrap CI of the difference
+  (:func:`agents.evaluation.stats.paired_j50`): "better" or "worse" only where the CI excludes
+  0, else "no measurable difference" (the target is then not met);
 - the fixed-phase sweeps (``push-sagittal``, ``push-lateral``): the interpolated J50 at least
   twice plan-only's; where one of the two lies outside the sweep, its bounds
   (``push_impulse_50_bounds_Ns``) decide when they can, else the row is undecided (None);
-- flat and speed (``flat``, ``speed-*``): survival and velocity tracking (stride velocity error
-  RMS) no worse than plan-only's; each row says whether the difference is measurable (its
-  paired bootstrap 95 % CI excludes 0) or within the noise;
-- mismatch: survival pooled over the ``mismatch-*`` scenarios at least plan-only's pooled + 20
+- flat and speed (``flat``, ``speed-*``, and the envelope's ``sideways-*`` and ``turning-*``):
+  survival and velocity tracking (stride velocity error RMS) no worse than plan-only's; each row
+  says whether the difference is measurable (its paired bootstrap 95 % CI excludes 0) or within
+  the noise; where plan-only cannot plan the command (the report's ``not_plannable``) the row
+  says so, without a target;
+- mismatch: survival pooled over the scenarios of a pool (:func:`pooled_results`: the standard
+  ``mismatch-*`` scenarios into :data:`MISMATCH_POOLED`, the envelope's into
+  :data:`ENVELOPE_MISMATCH_POOLED`, each on its own) at least plan-only's pooled + 20
   percentage points (a per-scenario +20 points is out of reach where plan-only already survives
-  85 %); the per-scenario rows are reported beside it, without a target;
+  85 %), over the scenarios both ran; the per-scenario rows are reported beside it, without a
+  target;
 - rough: reported, no target.
 
 :func:`push_comparisons` also compares each checkpoint with the plan-only baseline on its own
@@ -28,6 +34,7 @@ import numpy as np
 
 from agents.evaluation.metrics import j50_bounds
 from agents.evaluation.report import format_result, format_value
+from agents.evaluation.scenarios import ENVELOPE_MISMATCH, ENVELOPE_MISMATCH_POOL, MISMATCH_POOL
 from agents.evaluation.stats import (
     BOOTSTRAP_REPLICATES,
     bootstrap_weights,
@@ -36,12 +43,22 @@ from agents.evaluation.stats import (
 )
 from agents.plan_only import PlanOnlyAgent
 
-__all__ = ["markdown_comparison", "markdown_results", "push_comparisons", "vs_plan_only"]
+__all__ = [
+    "markdown_comparison",
+    "markdown_results",
+    "paired_across",
+    "pool_of",
+    "pooled_results",
+    "push_comparisons",
+    "vs_plan_only",
+]
 
 PLAN_ONLY_NAME = PlanOnlyAgent.name
 PUSH_RATIO = 2.0
 MISMATCH_MARGIN = 0.20
-MISMATCH_POOLED = "mismatch (pooled)"
+MISMATCH_POOLED = MISMATCH_POOL
+ENVELOPE_MISMATCH_POOLED = ENVELOPE_MISMATCH_POOL
+_WALKING = ("speed-", "sideways-", "turning-")  # scenario name prefixes with the flat targets
 
 
 def _push_met(plan: dict[str, Any], agent: dict[str, Any]) -> bool | None:
@@ -90,6 +107,12 @@ def _row(scenario, plan, agent, metric, target, met, noise=None) -> dict[str, An
     }
 
 
+def _not_plannable_row(scenario: str, agent: dict[str, Any], reason: str) -> dict[str, Any]:
+    """The row of a scenario the agent ran and plan-only could not plan (no target)."""
+    row = _row(scenario, {}, agent, "survival_rate", "— (plan-only: not plannable)", None)
+    return {**row, "plan_only_text": "not plannable", "noise": reason}
+
+
 def _rows_for(scenario: str, plan: dict[str, Any], agent: dict[str, Any]) -> list[dict]:
     if "push_outcome" in agent and "push_outcome" in plan:
         pair = _paired_push(agent, plan)
@@ -100,7 +123,7 @@ def _rows_for(scenario: str, plan: dict[str, Any], agent: dict[str, Any]) -> lis
         met = _push_met(plan, agent)
         return [_row(scenario, plan, agent, "push_impulse_50_Ns", f">= {PUSH_RATIO:g}x plan-only",
                      met)]  # fmt: skip
-    if scenario == "flat" or scenario.startswith("speed-"):
+    if scenario == "flat" or scenario.startswith(_WALKING):
         met = agent["survival_rate"] >= plan["survival_rate"]
         out = [_row(scenario, plan, agent, "survival_rate", ">= plan-only", met,
                     _paired_noise(plan, agent, "survival_rate"))]  # fmt: skip
@@ -115,20 +138,58 @@ def _rows_for(scenario: str, plan: dict[str, Any], agent: dict[str, Any]) -> lis
     return [_row(scenario, plan, agent, "survival_rate", "—", None)]
 
 
-def _pooled_mismatch(results: list[dict[str, Any]], agent: str) -> dict[str, Any] | None:
-    rows = [r for r in results if r["agent"] == agent and r["scenario"].startswith("mismatch-")]
+def pool_of(result: dict[str, Any]) -> str | None:
+    """The pooled figure a result counts into: its ``pool`` (the scenario's
+    :attr:`~agents.evaluation.scenarios.Scenario.pool`); in a report from before results named
+    it, by the scenario's name (the envelope's mismatch scenarios, else ``mismatch-*``)."""
+    if "pool" in result:
+        return result["pool"]
+    name = result["scenario"]
+    if name in ENVELOPE_MISMATCH:
+        return ENVELOPE_MISMATCH_POOLED
+    return MISMATCH_POOLED if name.startswith("mismatch-") else None
+
+
+def _pooled(
+    results: list[dict[str, Any]], agent: str, pool: str, names: set[str] | None = None
+) -> dict[str, Any] | None:
+    """``agent``'s survival pooled over its results of ``pool`` (those of scenarios ``names``
+    only, if given), with its Wilson interval; None without any."""
+    rows = [
+        r
+        for r in results
+        if r["agent"] == agent and pool_of(r) == pool and (names is None or r["scenario"] in names)
+    ]
     if not rows:
         return None
     k = sum(round(r["survival_rate"] * r["episodes"]) for r in rows)
     n = sum(r["episodes"] for r in rows)
     return {
         "agent": agent,
-        "scenario": MISMATCH_POOLED,
+        "scenario": pool,
         "episodes": n,
         "survival_rate": k / n,
         "survival_ci": list(wilson_interval(k, n)),
         "scenarios": [r["scenario"] for r in rows],
     }
+
+
+def _pools(results: list[dict[str, Any]]) -> list[str]:
+    return list(dict.fromkeys(p for p in map(pool_of, results) if p is not None))
+
+
+def pooled_results(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every agent's pooled survival of each pool of the report (the standard mismatch
+    scenarios, the envelope's, each on its own): ``{agent, scenario (the pool's name),
+    episodes, survival_rate, survival_ci, scenarios}``."""
+    results = report["results"]
+    agents = list(dict.fromkeys(r["agent"] for r in results))
+    return [
+        row
+        for pool in _pools(results)
+        for agent in agents
+        if (row := _pooled(results, agent, pool)) is not None
+    ]
 
 
 def _paired_push(agent: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
@@ -138,23 +199,49 @@ def _paired_push(agent: dict[str, Any], base: dict[str, Any]) -> dict[str, Any]:
     )
 
 
-def paired_across(a: tuple[dict[str, Any], str], b: tuple[dict[str, Any], str]) -> dict[str, Any]:
-    """Agent ``a[1]`` of report ``a[0]`` against agent ``b[1]`` of report ``b[0]`` on the push
-    benchmark, paired: two reports of the same draws (the same seed, episodes, push speed and
-    so the same starts, directions and env seeds) compare episode by episode as one report's
-    agents do. :class:`ValueError` naming what differs, or a missing agent."""
+def _command(report: dict[str, Any], scenario: str) -> float | None:
+    """The forward speed (m/s) of the push benchmark ``scenario`` in ``report``: from its
+    scenario description, or, in a report without one, ``push_speed_mps``."""
+    for d in report.get("scenarios") or []:
+        if d.get("name") == scenario and "vx_range" in d.get("overrides", {}):
+            return float(d["overrides"]["vx_range"][0])
+    return report.get("push_speed_mps")
+
+
+def paired_across(
+    a: tuple[dict[str, Any], str], b: tuple[dict[str, Any], str], scenario: str | None = None
+) -> dict[str, Any]:
+    """Agent ``a[1]`` of report ``a[0]`` against agent ``b[1]`` of report ``b[0]`` on a push
+    benchmark (``scenario``: ``push``, ``push-0.5``; None: the one each report has), paired:
+    two reports of the same draws (the same seed, episodes, push speed and so the same starts,
+    directions and env seeds) compare episode by episode as one report's agents do.
+    :class:`ValueError` naming what differs, or a missing agent or scenario."""
     rows = []
     for report, name in (a, b):
-        row = next(
-            (r for r in report["results"] if r["agent"] == name and "push_outcome" in r), None
+        swept = [r for r in report["results"] if r["agent"] == name and "push_outcome" in r]
+        if scenario is not None:
+            swept = [r for r in swept if r["scenario"] == scenario]
+        if len(swept) != 1:
+            have = [(r["agent"], r["scenario"]) for r in report["results"] if "push_outcome" in r]
+            what = "no" if not swept else "more than one"
+            where = "" if scenario is None else f" on {scenario!r}"
+            hint = " (name the scenario)" if swept else ""
+            raise ValueError(
+                f"{what} push benchmark result of agent {name!r}{where}{hint}; "
+                f"the report has {have}"
+            )
+        rows.append(swept[0])
+    if rows[0]["scenario"] != rows[1]["scenario"]:
+        raise ValueError(
+            f"the results are of other push benchmarks: {rows[0]['scenario']!r} vs "
+            f"{rows[1]['scenario']!r}"
         )
-        if row is None:
-            have = [r["agent"] for r in report["results"] if "push_outcome" in r]
-            raise ValueError(f"no push benchmark result of agent {name!r}; the report has {have}")
-        rows.append(row)
-    for key in ("seed", "push_episodes", "push_speed_mps"):  # env seeds follow from the seed
+    for key in ("seed", "push_episodes"):  # the env seeds follow from the seed
         if a[0].get(key) != b[0].get(key):
             raise ValueError(f"the reports' {key} differ: {a[0].get(key)} vs {b[0].get(key)}")
+    speeds = [_command(report, rows[0]["scenario"]) for report in (a[0], b[0])]
+    if speeds[0] != speeds[1]:
+        raise ValueError(f"the reports' push speeds differ: {speeds[0]} vs {speeds[1]}")
     if not np.allclose(rows[0]["push_angles"], rows[1]["push_angles"]):
         raise ValueError("the reports' push directions differ: not the same draws")
     pair = _paired_push(rows[0], rows[1])
@@ -162,11 +249,12 @@ def paired_across(a: tuple[dict[str, Any], str], b: tuple[dict[str, Any], str]) 
 
 
 def push_comparisons(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """Paired J50 comparisons of the push benchmark: each agent against plan-only, and each
-    checkpoint against the plan-only baseline on its own controller where the report has one:
-    ``{agent, baseline, scenario, difference, difference_ci, ratio, ratio_ci, verdict}``."""
+    """Paired J50 comparisons of each push benchmark (swept scenario) of the report: each agent
+    against plan-only, and each checkpoint against the plan-only baseline on its own controller
+    where the report has one, scenario by scenario: ``{agent, baseline, scenario, difference,
+    difference_ci, ratio, ratio_ci, verdict}``."""
     push = [r for r in report["results"] if "push_outcome" in r]
-    by_name = {r["agent"]: r for r in push}
+    by_name = {(r["agent"], r["scenario"]): r for r in push}
     presets = {a["name"]: a.get("preset") for a in report.get("agents", [])}
     out = []
     for r in push:
@@ -174,11 +262,11 @@ def push_comparisons(report: dict[str, Any]) -> list[dict[str, Any]]:
             continue
         bases = [PLAN_ONLY_NAME]
         own = f"{PLAN_ONLY_NAME}({presets.get(r['agent'])})"
-        if not r["agent"].startswith(PLAN_ONLY_NAME) and own in by_name:
+        if not r["agent"].startswith(PLAN_ONLY_NAME) and (own, r["scenario"]) in by_name:
             bases.append(own)
         for b in bases:
-            if b in by_name:
-                pair = _paired_push(r, by_name[b])
+            if (b, r["scenario"]) in by_name:
+                pair = _paired_push(r, by_name[b, r["scenario"]])
                 out.append({"agent": r["agent"], "baseline": b, "scenario": r["scenario"], **pair})
     return out
 
@@ -187,21 +275,38 @@ def vs_plan_only(report: dict[str, Any]) -> list[dict[str, Any]]:
     """Rows ``{agent, scenario, metric, plan_only, value, target, met, noise}`` for every agent
     but plan-only and scenario of a report (``met`` None: no target or no value; ``noise``:
     "measurable" / "within noise" for the paired walking differences, the verdict for the push
-    benchmark), then the pooled mismatch row per agent."""
-    plan = {r["scenario"]: r for r in report["results"] if r["agent"] == PLAN_ONLY_NAME}
+    benchmark), then the pooled rows per pool and agent (over the scenarios of the pool both
+    ran)."""
+    results = report["results"]
+    plan = {r["scenario"]: r for r in results if r["agent"] == PLAN_ONLY_NAME}
+    plan_unplannable = {
+        u["scenario"]: u["reason"]
+        for u in report.get("not_plannable") or []
+        if u["agent"] == PLAN_ONLY_NAME
+    }
     rows: list[dict[str, Any]] = []
-    for r in report["results"]:
-        if r["agent"] != PLAN_ONLY_NAME and r["scenario"] in plan:
+    for r in results:
+        if r["agent"] == PLAN_ONLY_NAME:
+            continue
+        if r["scenario"] in plan:
             rows.extend(_rows_for(r["scenario"], plan[r["scenario"]], r))
-    base = _pooled_mismatch(report["results"], PLAN_ONLY_NAME)
-    if base is not None:
-        for agent in dict.fromkeys(r["agent"] for r in report["results"]):
-            pooled = _pooled_mismatch(report["results"], agent)
-            if agent == PLAN_ONLY_NAME or pooled is None:
+        elif r["scenario"] in plan_unplannable:
+            rows.append(_not_plannable_row(r["scenario"], r, plan_unplannable[r["scenario"]]))
+    for pool in _pools(results):
+        for agent in dict.fromkeys(r["agent"] for r in results):
+            if agent == PLAN_ONLY_NAME:
                 continue
+            mine = _pooled(results, agent, pool)
+            if mine is None:
+                continue
+            both = set(mine["scenarios"])
+            base = _pooled(results, PLAN_ONLY_NAME, pool, both)
+            if base is None:
+                continue
+            pooled = _pooled(results, agent, pool, set(base["scenarios"]))
             need = base["survival_rate"] + MISMATCH_MARGIN
             met = pooled["survival_rate"] >= need - 1e-12
-            rows.append(_row(MISMATCH_POOLED, base, pooled, "survival_rate",
+            rows.append(_row(pool, base, pooled, "survival_rate",
                              f">= plan-only + {MISMATCH_MARGIN:.0%}", met))  # fmt: skip
     return rows
 
@@ -239,10 +344,16 @@ def markdown_results(report: dict[str, Any]) -> str:
         "| --- | --- | ---: | " + " | ".join("---:" for _ in cols) + " |",
     ]
     order = list(dict.fromkeys(r["scenario"] for r in report["results"]))
-    for scenario in order:
-        for r in (r for r in report["results"] if r["scenario"] == scenario):
+    pooled = report.get("pooled")
+    if pooled is None:  # a report from before it was stored
+        pooled = pooled_results(report)
+    rows = report["results"] + pooled
+    for scenario in [*order, *dict.fromkeys(p["scenario"] for p in pooled)]:
+        for r in (r for r in rows if r["scenario"] == scenario):
             cells = " | ".join(format_result(r, k) for k, _ in cols)
             lines.append(f"| {scenario} | {r['agent']} | {r['episodes']} | {cells} |")
+    for u in report.get("not_plannable") or []:
+        lines.append(f"| {u['scenario']} | {u['agent']} | — | not plannable: {u['reason']} |")
     return "\n".join(lines)
 
 

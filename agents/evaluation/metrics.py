@@ -24,8 +24,9 @@
 - ``survival_ci``: the Wilson 95 % interval of ``survival_rate``; outside the push sweeps
   ``vel_rms_ci_mps`` and ``com_rms_ci_m`` (bootstrap over episodes) and ``per_episode`` (each
   episode's survival and velocity error sums, in index order: the paired comparisons).
-- The push benchmark (the ``push`` scenario): :mod:`agents.evaluation.push_metrics`; the keys
-  above about J50 are those of the fixed-phase sweeps (``push-sagittal``, ``push-lateral``).
+- The push benchmarks (the swept scenarios: ``push``, the envelope's ``push-0.5``):
+  :mod:`agents.evaluation.push_metrics`; the keys above about J50 are those of the fixed-phase
+  sweeps (``push-sagittal``, ``push-lateral``).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Metrics of the push benchmark (the ``push`` scenario, :mod:`agents.evaluation.scenarios`):
+"""Metrics of a push benchmark (a swept scenario: ``push``, the envelope's ``push-0.5``;
+:mod:`agents.evaluation.scenarios`):
 survival per impulse level with Wilson intervals, the logistic J50 with bootstrap CIs, pooled
 and per direction sector, its Δv, and whether the survivors still walk.
 

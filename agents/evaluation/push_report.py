@@ -1,4 +1,8 @@
-"""The push benchmark's output: its table rows and its two figures.
+"""The push benchmarks' output: their table rows and two figures each.
+
+Every swept scenario (``push``, the envelope's ``push-0.5``: results with a ``push_outcome``)
+gets its own lines and figures, named by the scenario (``push`` keeps the names below;
+``push-0.5`` writes ``push-0.5_benchmark.png`` and ``push-0.5_directions.png``):
 
 - ``push_benchmark.png``: survival against impulse per agent, the measured levels with their
   Wilson intervals, the logistic fit and its 95 % bootstrap band; Δv on the top axis.
@@ -9,6 +13,7 @@
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +42,7 @@ def _j50_text(r: dict[str, Any], key: str = "push_impulse_50_Ns", ci_key: str | 
 
 
 def push_lines(report: dict[str, Any]) -> list[str]:
-    """One line per agent of the push benchmark (J50 with its CI, Δv, worst sector, still
+    """One line per agent and push benchmark (J50 with its CI, Δv, worst sector, still
     walking), then the paired comparisons with plan-only."""
     out = []
     for r in report["results"]:
@@ -60,25 +65,33 @@ def push_lines(report: dict[str, Any]) -> list[str]:
             f"{row['difference']:+.3g} N·s {format_ci(row['difference_ci'])}, ratio "
             f"{row['ratio']:.3g} {format_ci(row['ratio_ci'])}: {row['verdict']}"
             if row["difference"] is not None
-            else f"{row['agent']} vs {row['baseline']}: {row['verdict']}"
+            else f"{row['agent']} vs {row['baseline']} ({row['scenario']}): {row['verdict']}"
         )
     return out
 
 
 def plot_push_benchmark(report: dict[str, Any], out: str | Path, label) -> list[Path]:
-    """The two figures of the module docstring for the push benchmark results of ``report``
-    (agents named by ``label(name)``); [] without any."""
+    """The two figures of the module docstring for each push benchmark (swept scenario) of
+    ``report`` (agents named by ``label(name)``); [] without any."""
+    rows = [r for r in report["results"] if "push_outcome" in r]
+    written: list[Path] = []
+    for scenario in dict.fromkeys(r["scenario"] for r in rows):
+        mine = [r for r in rows if r["scenario"] == scenario]
+        written += _plot_one(report, mine, Path(out), label, scenario)
+    return written
+
+
+def _plot_one(report: dict[str, Any], rows: list, out: Path, label, scenario: str) -> list[Path]:
+    """The two figures of the push benchmark ``scenario`` (its results ``rows``)."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    rows = [r for r in report["results"] if "push_outcome" in r]
-    if not rows:
-        return []
-    out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    stem = re.sub(r"[^A-Za-z0-9._+-]+", "_", scenario)
     agents = list(dict.fromkeys(r["agent"] for r in report["results"]))
+    title = "push benchmark" if scenario == "push" else f"push benchmark {scenario}"
     written = []
     fig, ax = plt.subplots(figsize=(7.5, 4.2))
     for r in rows:
@@ -100,7 +113,7 @@ def plot_push_benchmark(report: dict[str, Any], out: str | Path, label) -> list[
         xlabel="push impulse (N·s)",
         ylabel="survival (%)",
         ylim=(-5, 105),
-        title="push benchmark: random phase and direction, "
+        title=f"{title}: random phase and direction, "
         f"{rows[0]['survival_curve'][0]['episodes']} paired episodes per level",
     )
     ax.title.set_fontsize(10)
@@ -111,7 +124,7 @@ def plot_push_benchmark(report: dict[str, Any], out: str | Path, label) -> list[
     ax.grid(alpha=0.3)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.16), fontsize=8, frameon=False)
     fig.tight_layout()
-    written.append(out / "push_benchmark.png")
+    written.append(out / f"{stem}_benchmark.png")
     fig.savefig(written[-1], dpi=120, bbox_inches="tight")
     plt.close(fig)
 
@@ -143,10 +156,11 @@ def plot_push_benchmark(report: dict[str, Any], out: str | Path, label) -> list[
     ax.set_ylim(0, rmax)
     ax.set_xticks(theta, [f"{n}\n" if n in ("forward", "backward") else n for n in names])
     ax.set_theta_zero_location("N")  # forward up, left to the left
-    ax.set_title("J50 by push direction (N·s; whiskers: 95 % CI)", fontsize=10, pad=18)
+    where = "" if scenario == "push" else f", {scenario}"
+    ax.set_title(f"J50 by push direction (N·s{where}; whiskers: 95 % CI)", fontsize=10, pad=18)
     ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.08), fontsize=8, frameon=False)
     fig.tight_layout()
-    written.append(out / "push_directions.png")
+    written.append(out / f"{stem}_directions.png")
     fig.savefig(written[-1], dpi=120, bbox_inches="tight")
     plt.close(fig)
     return written

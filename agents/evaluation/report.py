@@ -1,9 +1,12 @@
 """Evaluation output: the terminal table (rich), CSV and plots.
 
     python -m agents.evaluation.report REPORT.json [--plot DIR] [--csv out.csv]
+        [--pair AGENT OTHER_REPORT OTHER_AGENT [--pair-scenario push-0.5]]
 
 draws the plots (and the CSV) of a stored ``evaluate.py --json`` report again, without running
-an episode.
+an episode. The terminal report lists, after the tables, each push benchmark's J50 lines (every
+swept scenario: ``push``, ``push-0.5``), the pooled survival figures (the standard mismatch
+scenarios', the envelope's), the scenarios skipped and those an agent could not plan.
 """
 
 from __future__ import annotations
@@ -106,6 +109,15 @@ def print_report(report: dict[str, Any], console=None) -> None:
         console.print(vs)
     for line in push_lines(report):
         console.print(escape(line))
+    for p in report.get("pooled") or []:
+        lo, hi = p["survival_ci"]
+        console.print(
+            escape(
+                f"{p['agent']} {p['scenario']}: survival {100 * p['survival_rate']:.0f} % "
+                f"[{100 * lo:.0f}, {100 * hi:.0f}] over {p['episodes']} episodes "
+                f"({', '.join(p['scenarios'])})"
+            )
+        )
     for r in report["results"]:
         if "survival_curve" in r and "push_outcome" not in r:
             pts = "  ".join(f"{c['impulse_Ns']:g}:{c['survival']:.2f}" for c in r["survival_curve"])
@@ -115,6 +127,11 @@ def print_report(report: dict[str, Any], console=None) -> None:
             console.print(escape(f"{r['agent']} {r['scenario']} survival by N·s  {pts}{tail}"))
     for s in report["skipped"]:
         console.print(f"[yellow]skipped {escape(s['scenario'])}[/]: {escape(s['reason'])}")
+    for u in report.get("not_plannable") or []:
+        console.print(
+            f"[yellow]not plannable {escape(u['scenario'])}[/] for {escape(u['agent'])}: "
+            f"{escape(u['reason'])}"
+        )
     for agent, diffs in report["config_mismatches"].items():
         for d in diffs:
             text = (
@@ -173,7 +190,9 @@ def legend_below(fig, ax, max_columns: int = 3, fontsize: float = 8) -> None:
 
 
 def write_plots(report: dict[str, Any], out: str | Path) -> list[Path]:
-    """``push_survival.png`` (survival vs impulse per agent, one panel per push scenario) and
+    """The push benchmarks' figures (:func:`~agents.evaluation.push_report.plot_push_benchmark`,
+    one pair per swept scenario), ``push_survival.png`` (the fixed-phase sweeps: survival vs
+    impulse per agent, one panel per push scenario) and
     ``speed_tracking.png`` (per commanded speed: the speed reached, the stride velocity error,
     survival with its 95 % interval, CoM RMS against the plan and the cost of transport), for
     the scenarios that ran; agents by :func:`short_label`, legends below the panels."""
@@ -264,6 +283,12 @@ def main(argv: list[str] | None = None) -> list[Path]:
         help="the push benchmark's paired J50 comparison of AGENT (this report) against "
         "OTHER_AGENT of OTHER_REPORT, a report of the same draws",
     )
+    p.add_argument(
+        "--pair-scenario",
+        metavar="SCENARIO",
+        help="the push benchmark --pair compares (push, push-0.5), where the reports have "
+        "more than one",
+    )
     args = p.parse_args(argv)
 
     def read(path: Path) -> dict:
@@ -279,7 +304,7 @@ def main(argv: list[str] | None = None) -> list[Path]:
 
         name, other, other_name = args.pair
         try:
-            row = paired_across((report, name), (read(Path(other)), other_name))
+            row = paired_across((report, name), (read(Path(other)), other_name), args.pair_scenario)
         except ValueError as exc:
             p.error(str(exc))
         print(push_lines({"results": [], "push_vs_plan_only": [row]})[0])

@@ -6,6 +6,13 @@ identical to ``workers=1``, and the order the episodes finish in does not matter
 ``batch=B`` > 1 the episodes of one agent, scenario and level run up to B at once, the robots of
 one batched vector env (:func:`~agents.evaluation.episode.run_episodes`): the same records, in
 a fraction of the time.
+
+A command an agent's controller cannot plan (the env raises
+:class:`lipgym.gait.cadence.UnplannableCommand` building or resetting an episode's env: an old
+preset's fixed 0.8 s steps at 0.9 m/s) does not stop the run: that agent's scenario is reported
+as not plannable (the report's ``not_plannable``: agent, scenario and the env's message) and
+left out of its results; the other agents run it. An optional scenario the env rejects for every
+agent (``skipped``) is not run at all.
 """
 
 from __future__ import annotations
@@ -19,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from agents.evaluation.compare import push_comparisons, vs_plan_only
+from agents.evaluation.compare import pooled_results, push_comparisons, vs_plan_only
 from agents.evaluation.configs import config_as_json, config_diff, dotted
 from agents.evaluation.episode import make_env, run_episode, run_episodes
 from agents.evaluation.loading import clear_cache, init_worker, load_checkpoints
@@ -37,6 +44,7 @@ from agents.evaluation.scenarios import (
 from agents.evaluation.specs import AgentSpec, unique_names
 from agents.versions import versions
 from lipgym.envs import WalkEnvConfig
+from lipgym.gait.cadence import UnplannableCommand
 from lipgym.robots import G1, load_model
 
 __all__ = [
@@ -74,16 +82,21 @@ def episode_overrides(
 
 
 def _run_job(job: tuple[int, int, int | None, int]) -> dict[str, Any]:
+    """One episode's record; ``{"unplannable": message}`` (and the job) where the agent's
+    controller cannot plan the episode's command."""
     a, s, level, index = job
     scenario: Scenario = _STATE["scenarios"][s]
     agent = _STATE["agents"][a]
-    rec = run_episode(
-        agent,
-        scenario.env_id,
-        episode_overrides(scenario, level, index, agent),
-        episode_seed(_STATE["seed"], index),
-        robot=_STATE["robot"],
-    )
+    try:
+        rec = run_episode(
+            agent,
+            scenario.env_id,
+            episode_overrides(scenario, level, index, agent),
+            episode_seed(_STATE["seed"], index),
+            robot=_STATE["robot"],
+        )
+    except UnplannableCommand as exc:
+        rec = {"unplannable": str(exc)}
     return {**rec, "agent": a, "scenario": s, "level": level, "index": index}
 
 
@@ -92,13 +105,16 @@ def _run_group(jobs: list[tuple[int, int, int | None, int]]) -> list[dict[str, A
     a, s, level, _ = jobs[0]
     scenario: Scenario = _STATE["scenarios"][s]
     agent = _STATE["agents"][a]
-    records = run_episodes(
-        agent,
-        scenario.env_id,
-        [episode_overrides(scenario, level, index, agent) for *_, index in jobs],
-        [episode_seed(_STATE["seed"], index) for *_, index in jobs],
-        robot=_STATE["robot"],
-    )
+    try:
+        records = run_episodes(
+            agent,
+            scenario.env_id,
+            [episode_overrides(scenario, level, index, agent) for *_, index in jobs],
+            [episode_seed(_STATE["seed"], index) for *_, index in jobs],
+            robot=_STATE["robot"],
+        )
+    except UnplannableCommand as exc:  # one robot's command is enough: the agent's scenario
+        records = [{"unplannable": str(exc)}] * len(jobs)
     return [
         {**rec, "agent": a, "scenario": s, "level": level, "index": index}
         for rec, (*_, index) in zip(records, jobs, strict=True)
@@ -197,12 +213,15 @@ _FIRST_LEVELS = 4
 def _next_levels(
     records: list[dict[str, Any]], a: int, s: int, scenario: Scenario, episodes: int
 ) -> list[int]:
-    """The levels to run next in agent ``a``'s sweep of scenario ``s`` ([] when it is done)."""
+    """The levels to run next in agent ``a``'s sweep of scenario ``s`` ([] when it is done, or
+    not plannable for the agent)."""
     survival, pushed = [], False
     for li in range(len(scenario.levels)):
         eps = [r for r in records if r["agent"] == a and r["scenario"] == s and r["level"] == li]
         if not eps:
             break
+        if any("unplannable" in r for r in eps):
+            return []
         survival.append(sum(r["survived"] for r in eps) / episodes)
         pushed = pushed or any(r["push_delivered_Ns"] > 0 for r in eps)
     if sweep_done(survival) or len(survival) == len(scenario.levels) or not pushed:
@@ -212,7 +231,8 @@ def _next_levels(
 
 
 def _skip_reason(scenario: Scenario) -> str | None:
-    """Why an optional scenario cannot run here (None: it can)."""
+    """Why an optional scenario cannot run here (None: it can; a command plan-only's controller
+    cannot plan is not a reason: that is per agent, see :func:`_not_plannable`)."""
     try:
         env = make_env(scenario.env_id, episode_overrides(scenario, 0, 0), _STATE["robot"])
         try:
@@ -225,14 +245,29 @@ def _skip_reason(scenario: Scenario) -> str | None:
                 )
         finally:
             env.close()
+    except UnplannableCommand:
+        return None
     except (NotImplementedError, ValueError) as exc:
         return f"{type(exc).__name__}: {exc}"
     return None
 
 
+def _not_plannable(records: list[dict[str, Any]]) -> dict[tuple[int, int], str]:
+    """``{(agent, scenario): the env's message}`` of the agents' scenarios with an episode whose
+    command the agent's controller could not plan (the first such episode's message)."""
+    out: dict[tuple[int, int], str] = {}
+    for r in sorted(
+        records, key=lambda r: (r["level"] if r["level"] is not None else -1, r["index"])
+    ):
+        if "unplannable" in r:
+            out.setdefault((r["agent"], r["scenario"]), r["unplannable"])
+    return out
+
+
 def mismatches(agent: AgentSpec, scenarios: list[Scenario]) -> list[dict[str, Any]]:
     """The agent's training config vs each scenario's, grouped: ``[{field, trained, evaluated,
-    scenarios}]``; fields a scenario (or ``max_episode_steps``) sets are not compared."""
+    scenarios}]``; fields a scenario (or ``max_episode_steps``) sets are not compared, nor the
+    scenarios whose command the agent cannot plan."""
     if agent.env_config is None:
         return []
     grouped: dict[tuple, dict[str, Any]] = {}
@@ -241,7 +276,10 @@ def mismatches(agent: AgentSpec, scenarios: list[Scenario]) -> list[dict[str, An
         exempt = {dotted(k) for k in own}
         if _STATE["max_steps"] is not None:
             exempt.add("max_episode_steps")
-        evaluated = config_of(episode_overrides(sc, 0, 0, agent), sc.env_id)
+        try:
+            evaluated = config_of(episode_overrides(sc, 0, 0, agent), sc.env_id)
+        except UnplannableCommand:
+            continue
         diffs = config_diff(agent.env_config, config_as_json(evaluated), exempt)
         if agent.env and agent.env != sc.env_id:
             diffs.insert(0, {"field": "env", "trained": agent.env, "evaluated": sc.env_id})
@@ -368,13 +406,16 @@ def evaluate(
             ]
             records += run(jobs)
     executor = run.info
+    unplannable = _not_plannable(records)
     results = []
     for s in live:
+        sc = scenarios[s]
         for a, agent in enumerate(agents):
+            if (a, s) in unplannable:
+                continue
             eps = [r for r in records if r["agent"] == a and r["scenario"] == s]
-            results.append(
-                {"agent": agent.name, "scenario": scenarios[s].name, **aggregate(eps, scenarios[s])}
-            )
+            pool = {} if sc.pool is None else {"pool": sc.pool}
+            results.append({"agent": agent.name, "scenario": sc.name, **pool, **aggregate(eps, sc)})
     report = {
         "results": results,
         "suite": suite,
@@ -389,13 +430,20 @@ def evaluate(
         "max_episode_steps": max_episode_steps,
         "agents": [{**a.describe(), "interface": agent_interface(a)} for a in agents],
         "config_mismatches": {
-            a.name: mismatches(a, [scenarios[s] for s in live]) for a in agents if a.path
+            agent.name: mismatches(agent, [scenarios[s] for s in live if (a, s) not in unplannable])
+            for a, agent in enumerate(agents)
+            if agent.path
         },
         "scenarios": [sc.describe() for sc in scenarios],
         "skipped": [{"scenario": k, "reason": v} for k, v in skipped.items()],
+        "not_plannable": [
+            {"agent": agents[a].name, "scenario": scenarios[s].name, "reason": reason}
+            for (a, s), reason in sorted(unplannable.items(), key=lambda kv: (kv[0][1], kv[0][0]))
+        ],
         "versions": versions(),
         "wall_s": time.perf_counter() - t0,
     }
+    report["pooled"] = pooled_results(report)
     report["vs_plan_only"] = vs_plan_only(report)
     report["push_vs_plan_only"] = push_comparisons(report)
     return report
@@ -411,10 +459,10 @@ def write_videos(report: dict[str, Any], out: str | Path, fps: int = 25) -> list
     out.mkdir(parents=True, exist_ok=True)
     written = []
     by_name = {sc.name: sc for sc in _STATE["scenarios"]}
-    done = {r["scenario"] for r in report["results"]}
-    for sc in (by_name[n] for n in by_name if n in done):
+    done = {(r["agent"], r["scenario"]) for r in report["results"]}
+    for sc in by_name.values():
         level = len(sc.levels) // 2 if sc.levels else None
-        for agent in _STATE["agents"]:
+        for agent in (a for a in _STATE["agents"] if (a.name, sc.name) in done):
             frames: list = []
             overrides = episode_overrides(sc, level, 0, agent)
             run_episode(

@@ -13,6 +13,25 @@ The impulse levels step by :data:`PUSH_LEVEL_STEP` from it and are extended for 
 its survival is 0 at two consecutive levels (:func:`sweep_done`), up to :data:`PUSH_MAX_IMPULSE`.
 The suite ``push-fixed-phase`` keeps the one-instant sweeps (``push-sagittal``,
 ``push-lateral``: 30 % into that step's single support, fixed levels, two directions each).
+
+The suites of ``all`` (:data:`ALL_SUITES`) are the standard set, within the analytical
+controller's measured envelope. The suite ``envelope`` (not in ``all``) holds the commands and
+perturbations past it, on the same seeds, episode counts and paired draws:
+
+- ``speed-0.7`` … ``speed-1`` (:data:`ENVELOPE_SPEEDS`, straight, :data:`ENVELOPE_EPISODE_STEPS`
+  steps = 30 s), ``sideways-0.3`` (:data:`ENVELOPE_SIDEWAYS`) and ``turning-1``
+  (:data:`ENVELOPE_TURNING`); optional: an env that rejects the command (its
+  ``COMMAND_LIMITS``) skips them, and a controller that cannot plan it
+  (:class:`lipgym.gait.cadence.UnplannableCommand`) has it reported as not plannable for that
+  agent alone (:mod:`agents.evaluation.runner`);
+- ``rough-3cm-0.3`` and ``rough-3cm-0.5``: rough terrain of :data:`ENVELOPE_ROUGH_AMPLITUDE`
+  at :data:`ENVELOPE_ROUGH_SPEEDS` straight (optional, as ``rough``);
+- ``push-0.5``: the push benchmark at :data:`ENVELOPE_PUSH_SPEED` forward (its draws, levels
+  and timing as ``push``'s; a swept scenario like it);
+- ``mismatch-kp-60%``, ``mismatch-friction-0.2``, ``mismatch-latency-2`` (two control ticks of
+  actuator latency): on the nominal randomization of the standard mismatch scenarios, pooled
+  into their own figure (:data:`ENVELOPE_MISMATCH_POOL`), apart from the standard one's
+  (:data:`MISMATCH_POOL`).
 """
 
 from __future__ import annotations
@@ -27,10 +46,30 @@ import numpy as np
 from lipgym.envs.config import WalkEnvConfig
 
 EVAL_ENV = "lipgym/G1Walk-v0"
-SUITES = ("flat", "speed", "push", "mismatch", "rough", "push-fixed-phase")
-#: the suites of ``--suite all``
+SUITES = ("flat", "speed", "push", "mismatch", "rough", "push-fixed-phase", "envelope")
+#: the suites of ``--suite all``: the standard set (``push-fixed-phase`` and ``envelope`` are not)
 ALL_SUITES = ("flat", "speed", "push", "mismatch", "rough")
 SPEEDS = (0.1, 0.2, 0.3, 0.4, 0.5, 0.6)  # m/s, the speed suite
+#: the envelope suite: forward speeds (m/s, straight) past the analytical controller's envelope
+ENVELOPE_SPEEDS = (0.7, 0.8, 0.9, 1.0)
+ENVELOPE_EPISODE_STEPS = 1500  # env steps of the envelope speed scenarios (30 s at 50 Hz)
+ENVELOPE_SIDEWAYS = 0.3  # m/s to the left, the envelope's ``sideways-0.3``
+ENVELOPE_TURNING = 1.0  # rad/s in place, the envelope's ``turning-1``
+ENVELOPE_ROUGH_AMPLITUDE = 0.03  # m: the envelope's rough terrain
+ENVELOPE_ROUGH_SPEEDS = (0.3, 0.5)  # m/s forward on it
+ENVELOPE_PUSH_SPEED = 0.5  # m/s forward in the envelope's push benchmark ``push-0.5``
+ENVELOPE_KP_SCALE = 0.4  # leg PD gains −60 %
+ENVELOPE_FRICTION = 0.2  # floor friction
+ENVELOPE_LATENCY = 2  # control ticks of actuator latency
+#: the envelope's mismatch scenarios (kp, friction, latency), in :data:`ENVELOPE_MISMATCH_POOL`
+ENVELOPE_MISMATCH = (
+    f"mismatch-kp-{100 * (1 - ENVELOPE_KP_SCALE):.0f}%",
+    f"mismatch-friction-{ENVELOPE_FRICTION:g}",
+    f"mismatch-latency-{ENVELOPE_LATENCY}",
+)
+#: the pooled survival figures the mismatch scenarios count into (:attr:`Scenario.pool`)
+MISMATCH_POOL = "mismatch (pooled)"
+ENVELOPE_MISMATCH_POOL = "envelope mismatch (pooled)"
 PUSH_SPEED = 0.25  # m/s forward in the push scenarios
 PUSH_LEVELS = (2.0, 4.0, 6.0, 8.0, 10.0, 12.0, 15.0, 20.0)  # N·s
 PUSH_STEP = 4  # the earliest pushed step (1 = the first swing): 3.2–3.8 s single support
@@ -114,6 +153,8 @@ class Scenario:
             for each agent until :func:`sweep_done`. None: pushes (if any) as ``overrides``,
             ``timing`` and ``directions`` say.
         timing: when the push starts, in each agent's own gait (None: no timed push).
+        pool: the pooled survival figure it counts into (:data:`MISMATCH_POOL`,
+            :data:`ENVELOPE_MISMATCH_POOL`); None: none.
     """
 
     name: str
@@ -124,6 +165,7 @@ class Scenario:
     optional: bool = False
     draws: tuple[tuple[float, float], ...] | None = None
     timing: PushTiming | None = None
+    pool: str | None = None
 
     def episode_overrides(
         self, level: int | None, index: int, cfg: WalkEnvConfig | None = None
@@ -151,7 +193,8 @@ class Scenario:
 
     @property
     def swept(self) -> bool:
-        """Whether its levels are extended per agent (the push benchmark)."""
+        """Whether its levels are extended per agent (the push benchmark: ``push``,
+        ``push-0.5``)."""
         return self.draws is not None
 
     def describe(self) -> dict[str, Any]:
@@ -245,11 +288,12 @@ def build_suite(
         friction: nominal floor friction, the pinned value in the other mismatch scenarios.
         physics_dt: the model's physics step (s).
         push_step: the pushed step (the fixed-phase suite) or the first step of the pushed
-            stride (the push benchmark); None: :func:`default_push_step`.
-        push_episodes: the push benchmark's draws (episodes per level).
-        seed: the evaluation's base seed (the push benchmark's draws).
-        push_speed: the forward command of both push suites (m/s).
-        push_level_step: the push benchmark's level spacing, and its first level (N·s).
+            stride (the push benchmarks); None: :func:`default_push_step`.
+        push_episodes: the push benchmarks' draws (episodes per level).
+        seed: the evaluation's base seed (the push benchmarks' draws).
+        push_speed: the forward command of both push suites (m/s); the envelope's ``push-0.5``
+            walks at :data:`ENVELOPE_PUSH_SPEED` whatever it is.
+        push_level_step: the push benchmarks' level spacing, and their first level (N·s).
     """
     kw = dict(
         push_step=push_step,
@@ -271,9 +315,10 @@ def build_suite(
         return [
             Scenario(f"speed-{v:g}", overrides={"vx_range": (v, v), **straight}) for v in SPEEDS
         ]
-    pushed = {"vx_range": (push_speed, push_speed), **straight, "push": True}
     timing = PushTiming(physics_dt, push_step)
-    if suite == "push":
+
+    def benchmark(name: str, speed: float) -> Scenario:
+        """The push benchmark (swept) at ``speed`` forward."""
         if not (math.isfinite(push_level_step) and 0.1 <= push_level_step <= 20.0):
             raise ValueError(f"push_level_step must be in [0.1, 20] N·s, got {push_level_step}")
         if (
@@ -286,31 +331,65 @@ def build_suite(
         levels = tuple(round(push_level_step * (k + 1), 6) for k in range(n))
         timing.start(base, 0.0)  # a bad push_step fails here, not in an episode
         draws = push_draws(push_episodes, seed)
-        return [Scenario("push", overrides=pushed, levels=levels, draws=draws, timing=timing)]
+        pushed = {"vx_range": (speed, speed), **straight, "push": True}
+        return Scenario(name, overrides=pushed, levels=levels, draws=draws, timing=timing)
+
+    if suite == "push":
+        return [benchmark("push", push_speed)]
     if suite == "push-fixed-phase":
         timing.start(base)
+        pushed = {"vx_range": (push_speed, push_speed), **straight, "push": True}
         return [
             Scenario(name, overrides=pushed, levels=PUSH_LEVELS, directions=dirs, timing=timing)
             for name, dirs in PUSH_DIRECTIONS.items()
         ]
+    nominal = {
+        "randomize": True,
+        "friction_range": (friction, friction),
+        "mass_scale_range": (1.0, 1.0),
+        "torso_mass_offset_range": (0.0, 0.0),
+        "kp_scale_range": (1.0, 1.0),
+    }
+
+    def mismatch(name: str, pool: str, **pinned: Any) -> Scenario:
+        return Scenario(name, overrides={**nominal, **pinned}, pool=pool)
+
     if suite == "mismatch":
-        nominal = {
-            "randomize": True,
-            "friction_range": (friction, friction),
-            "mass_scale_range": (1.0, 1.0),
-            "torso_mass_offset_range": (0.0, 0.0),
-            "kp_scale_range": (1.0, 1.0),
-        }
         m = 0.2 * torso_mass
         return [
-            Scenario(
-                "mismatch-torso+20%", overrides={**nominal, "torso_mass_offset_range": (m, m)}
-            ),
-            Scenario("mismatch-friction-0.4", overrides={**nominal, "friction_range": (0.4, 0.4)}),
-            Scenario("mismatch-kp-20%", overrides={**nominal, "kp_scale_range": (0.8, 0.8)}),
+            mismatch("mismatch-torso+20%", MISMATCH_POOL, torso_mass_offset_range=(m, m)),
+            mismatch("mismatch-friction-0.4", MISMATCH_POOL, friction_range=(0.4, 0.4)),
+            mismatch("mismatch-kp-20%", MISMATCH_POOL, kp_scale_range=(0.8, 0.8)),
         ]
     if suite == "rough":
         return [Scenario("rough", overrides={"terrain": "rough"}, optional=True)]
+    if suite == "envelope":
+
+        def command(vx: float, vy: float = 0.0, w: float = 0.0) -> dict[str, Any]:
+            return {"vx_range": (vx, vx), "vy_range": (vy, vy), "yaw_rate_range": (w, w)}
+
+        steps = {"max_episode_steps": ENVELOPE_EPISODE_STEPS}
+        rough = {"terrain": "rough", "rough_amplitude": ENVELOPE_ROUGH_AMPLITUDE}
+        cm = f"{100 * ENVELOPE_ROUGH_AMPLITUDE:g}cm"
+        vy, w = ENVELOPE_SIDEWAYS, ENVELOPE_TURNING
+        kp, mu, ticks = ENVELOPE_KP_SCALE, ENVELOPE_FRICTION, ENVELOPE_LATENCY
+        pool, (kp_name, mu_name, ticks_name) = ENVELOPE_MISMATCH_POOL, ENVELOPE_MISMATCH
+        return [
+            *(
+                Scenario(f"speed-{v:g}", overrides={**command(v), **steps}, optional=True)
+                for v in ENVELOPE_SPEEDS
+            ),
+            Scenario(f"sideways-{vy:g}", overrides=command(0.0, vy=vy), optional=True),
+            Scenario(f"turning-{w:g}", overrides=command(0.0, w=w), optional=True),
+            *(
+                Scenario(f"rough-{cm}-{v:g}", overrides={**rough, **command(v)}, optional=True)
+                for v in ENVELOPE_ROUGH_SPEEDS
+            ),
+            benchmark(f"push-{ENVELOPE_PUSH_SPEED:g}", ENVELOPE_PUSH_SPEED),
+            mismatch(kp_name, pool, kp_scale_range=(kp, kp)),
+            mismatch(mu_name, pool, friction_range=(mu, mu)),
+            mismatch(ticks_name, pool, latency=ticks),
+        ]
     raise ValueError(f"unknown suite {suite!r}; known: {[*SUITES, 'all']}")
 
 
