@@ -49,3 +49,19 @@ lipgym/G1WalkQuickRecovery-v0:
   <<: *residual
 lipgym/G1WalkPushQuickRecovery-v0:
   <<: *residual
+lipgym/G1WalkCrossOver-v0:
+  <<: *residual
+lipgym/G1WalkPushCrossOver-v0:
+  <<: *residual
+lipgym/G1WalkSwingZMP-v0:
+  <<: *residual
+lipgym/G1WalkPushSwingZMP-v0:
+  <<: *residual
+lipgym/G1WalkStanceYaw-v0:
+  <<: *residual
+lipgym/G1WalkPushStanceYaw-v0:
+  <<: *residual
+lipgym/G1WalkSidestep-v0:
+  <<: *residual
+lipgym/G1WalkPushSidestep-v0:
+  <<: *residual

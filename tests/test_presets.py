@@ -99,3 +99,12 @@ def test_the_shipped_checkpoints_name_their_preset():
         assert stored == preset_name(cfg["env_config"]["controller"]), path
     shipped = json.loads((root / "residual-ppo-dcm4" / "config.json").read_text())
     assert shipped["controller_preset"] == "step-timing-dcm4"
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac", "ppo_kl"])
+def test_every_registered_id_has_hyperparameters(algo):
+    """train.py (and rl-zoo3) find an entry for every registered id in each YAML."""
+    from agents.training.hyperparams import load_hyperparams
+
+    for env_id in PRESET_ENV_IDS:
+        assert load_hyperparams(algo, env_id)["n_timesteps"] > 0
