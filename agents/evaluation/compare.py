@@ -219,7 +219,12 @@ def paired_across(
     rows = []
     for report, name in (a, b):
         swept = [r for r in report["results"] if r["agent"] == name and "push_outcome" in r]
-        if scenario is not None:
+        if scenario is not None and (
+            report is a[0] or any(r["scenario"] == scenario for r in swept)
+        ):
+            # the other report may hold the same benchmark under another name (a report of
+            # ``--suite push --push-speed 0.5`` names ``push`` what the envelope's is
+            # ``push-0.5``): the draws and the speed are checked below
             swept = [r for r in swept if r["scenario"] == scenario]
         if len(swept) != 1:
             have = [(r["agent"], r["scenario"]) for r in report["results"] if "push_outcome" in r]
@@ -231,15 +236,12 @@ def paired_across(
                 f"the report has {have}"
             )
         rows.append(swept[0])
-    if rows[0]["scenario"] != rows[1]["scenario"]:
-        raise ValueError(
-            f"the results are of other push benchmarks: {rows[0]['scenario']!r} vs "
-            f"{rows[1]['scenario']!r}"
-        )
     for key in ("seed", "push_episodes"):  # the env seeds follow from the seed
         if a[0].get(key) != b[0].get(key):
             raise ValueError(f"the reports' {key} differ: {a[0].get(key)} vs {b[0].get(key)}")
-    speeds = [_command(report, rows[0]["scenario"]) for report in (a[0], b[0])]
+    speeds = [
+        _command(report, row["scenario"]) for report, row in zip((a[0], b[0]), rows, strict=True)
+    ]
     if speeds[0] != speeds[1]:
         raise ValueError(f"the reports' push speeds differ: {speeds[0]} vs {speeds[1]}")
     if not np.allclose(rows[0]["push_angles"], rows[1]["push_angles"]):

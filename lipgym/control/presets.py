@@ -52,7 +52,7 @@ preset                 the controller
                        command past a per-step limit gets shorter steps, down to 0.3 s
                        (``gait.min_step_duration``); the recovery's reach at least the
                        commanded step plus 0.1 m (``recovery.reach_margin``); pelvis
-                       attitude feedback 12 (``stabilizer.attitude_gain``, 3 before) and
+                       attitude feedback 6 (``stabilizer.attitude_gain``, 3 before) and
                        5 cm swings (``gait.swing_height``, 4 before): walks 0.7 m/s.
                        Plans every command of :data:`lipgym.envs.command.COMMAND_LIMITS`.
                        Registered (:data:`DEFAULT_PRESET`)
@@ -142,7 +142,7 @@ CONTROLLER_PRESETS["cadence"] = dataclasses.replace(
         max_step_forward=0.42,
         swing_height=0.05,
     ),
-    stabilizer=dataclasses.replace(_SIDESTEP.stabilizer, attitude_gain=12.0),
+    stabilizer=dataclasses.replace(_SIDESTEP.stabilizer, attitude_gain=6.0),
     recovery=dataclasses.replace(_SIDESTEP.recovery, reach_margin=0.1),
 )
 
