@@ -216,3 +216,31 @@ def test_walk_cli_plans_1_m_s_and_refuses_what_the_preset_cannot(capsys):
     )
     assert proc.returncode == 2
     assert "max_step_forward" in proc.stderr and "--speed" in proc.stderr
+
+
+def test_fast_gait_above_its_speed_only():
+    from lipgym.gait.cadence import is_fast, swing_height
+
+    assert GAIT.fast_speed > 0.0
+    slow, fast = Command(GAIT.fast_speed), Command(GAIT.fast_speed + 0.1)
+    assert not is_fast(slow, GAIT) and is_fast(fast, GAIT) and is_fast(Command(-0.7), GAIT)
+    assert not is_fast(None, GAIT)
+    assert swing_height(slow, GAIT) == GAIT.swing_height == SIDESTEP.swing_height
+    assert swing_height(fast, GAIT) == GAIT.fast_swing_height > GAIT.swing_height
+    gp = GaitPlanner(GAIT, np.array([0, 0.1, 0]), np.array([0, -0.1, 0]), np.zeros(2), command=fast)
+    assert gp.plan.swings[3].height == GAIT.fast_swing_height
+
+
+def test_up_to_0_3_m_s_the_registered_walk_is_sidestep_bit_for_bit(robot):
+    """Below the fast gait and where the recovery's reach margin does not bind, the registered
+    preset steps the same episode as the preset registered before it."""
+    obs = {}
+    for preset in (DEFAULT_PRESET, "sidestep"):
+        env = gym.make("lipgym/G1Walk-v0", robot=robot, controller=preset)
+        try:
+            env.reset(seed=3, options={"command": (0.3, 0.05, 0.1)})
+            zero = np.zeros(env.action_space.shape, dtype=np.float32)
+            obs[preset] = np.stack([env.step(zero)[0] for _ in range(60)])
+        finally:
+            env.close()
+    np.testing.assert_array_equal(obs[DEFAULT_PRESET], obs["sidestep"])

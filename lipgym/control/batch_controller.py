@@ -41,6 +41,7 @@ from lipgym.control.stabilizer_batch import BatchStabilizer, BatchStabilizerOutp
 from lipgym.control.step_adjust import StepAdjuster
 from lipgym.errors import ConfigError
 from lipgym.gait import Command, GaitPlanner, GaitReference
+from lipgym.gait.cadence import is_fast
 from lipgym.robots import LoadedRobot
 
 if TYPE_CHECKING:
@@ -334,6 +335,21 @@ class BatchAnalyticalController:
         r = stack_references(refs)  # type: ignore[arg-type]
         return self._tick_arrays(datas, r, contacts, com, com_vel, zmp_offsets, tic)
 
+    def _attitude_gains(self) -> _F64 | None:
+        """(N,) pelvis attitude gain of each robot: ``stabilizer.fast_attitude_gain`` where its
+        command walks the fast gait (:func:`~lipgym.gait.cadence.is_fast`), else
+        ``attitude_gain``; None where no robot is on the fast gait (the config's gain)."""
+        cfg = self.config
+        fast_gain = cfg.stabilizer.fast_attitude_gain
+        if fast_gain is None:
+            return None
+        fast = [
+            p is not None and not p.stopping and is_fast(p.command, cfg.gait) for p in self.planners
+        ]
+        if not any(fast):
+            return None
+        return np.where(fast, float(fast_gain), cfg.stabilizer.attitude_gain)
+
     def _tick_arrays(self, datas, r, contacts, com, com_vel, zmp_offsets, tic):
         """The batched part of :meth:`step` on every robot's row."""
         n, cfg = self.n, self.config
@@ -354,6 +370,7 @@ class BatchAnalyticalController:
             zmp_measured=contacts.zmp,
             pelvis_tilt=tilt,
             pelvis_tilt_rate=tilt_rate,
+            attitude_gain=self._attitude_gains(),
         )
         self._tick += 1
         if self._ik_cache is None or self._tick % cfg.ik_every == 0:

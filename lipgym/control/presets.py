@@ -51,9 +51,11 @@ preset                 the controller
                        0.42 m (0.42 s, 0.42 m steps at 1 m/s), and a sideways or turning
                        command past a per-step limit gets shorter steps, down to 0.3 s
                        (``gait.min_step_duration``); the recovery's reach at least the
-                       commanded step plus 0.1 m (``recovery.reach_margin``); pelvis
-                       attitude feedback 6 (``stabilizer.attitude_gain``, 3 before) and
-                       5 cm swings (``gait.swing_height``, 4 before): walks 0.7 m/s.
+                       commanded step plus 0.1 m (``recovery.reach_margin``); above
+                       0.6 m/s a fast gait (``gait.fast_speed``): 5 cm swings
+                       (``gait.fast_swing_height``, 4 cm below) and pelvis attitude
+                       gain 6 (``stabilizer.fast_attitude_gain``, 3 below): walks 0.7
+                       m/s; up to 0.3 m/s the same walk as ``sidestep``, bit for bit.
                        Plans every command of :data:`lipgym.envs.command.COMMAND_LIMITS`.
                        Registered (:data:`DEFAULT_PRESET`)
 =====================  ==================================================================
@@ -133,6 +135,8 @@ CONTROLLER_PRESETS["sidestep"] = dataclasses.replace(
 _SIDESTEP = CONTROLLER_PRESETS["sidestep"]
 #: the cadence schedule of the preset: above this forward speed (m/s) the steps shorten
 CADENCE_SPEED = 0.8
+#: the fast gait of the preset (5 cm swings, pelvis attitude gain 6) above this speed (m/s)
+FAST_SPEED = 0.6
 CONTROLLER_PRESETS["cadence"] = dataclasses.replace(
     _SIDESTEP,
     gait=dataclasses.replace(
@@ -140,9 +144,10 @@ CONTROLLER_PRESETS["cadence"] = dataclasses.replace(
         cadence_speed=CADENCE_SPEED,
         min_step_duration=0.3,
         max_step_forward=0.42,
-        swing_height=0.05,
+        fast_speed=FAST_SPEED,
+        fast_swing_height=0.05,
     ),
-    stabilizer=dataclasses.replace(_SIDESTEP.stabilizer, attitude_gain=6.0),
+    stabilizer=dataclasses.replace(_SIDESTEP.stabilizer, fast_attitude_gain=6.0),
     recovery=dataclasses.replace(_SIDESTEP.recovery, reach_margin=0.1),
 )
 

@@ -73,6 +73,9 @@ class StabilizerConfig:
         com_admittance_limit: |δ| bound per axis (m).
         attitude_gain: ``k_att`` (rad/rad).
         attitude_damping: ``d_att`` (s).
+        fast_attitude_gain: ``k_att`` (rad/rad) of a robot whose command walks the fast gait
+            (:func:`lipgym.gait.cadence.is_fast`: faster than ``gait.fast_speed``); None:
+            ``attitude_gain`` for every command.
         enabled: master switch (False: pass the plan through untouched).
     """
 
@@ -91,6 +94,7 @@ class StabilizerConfig:
     com_admittance_limit: float = 0.05
     attitude_gain: float = 3.0
     attitude_damping: float = 0.1
+    fast_attitude_gain: float | None = None
     enabled: bool = True
 
     def __post_init__(self) -> None:
@@ -109,6 +113,11 @@ class StabilizerConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{name} must be finite and >= 0, got {v}")
+        fast = self.fast_attitude_gain
+        if fast is not None and not (
+            isinstance(fast, (int, float)) and math.isfinite(fast) and fast >= 0
+        ):
+            raise ConfigError(f"fast_attitude_gain must be None or finite and >= 0, got {fast}")
         for name in (
             "foot_damping",
             "foot_damping_leak",

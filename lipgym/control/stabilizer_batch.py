@@ -178,6 +178,7 @@ class BatchStabilizer:
         zmp_measured: NDArray[np.float64],
         pelvis_tilt: NDArray[np.float64],
         pelvis_tilt_rate: NDArray[np.float64],
+        attitude_gain: NDArray[np.float64] | None = None,
     ) -> BatchStabilizerOutput:
         """One tick of the N robots; advances their states.
 
@@ -196,6 +197,8 @@ class BatchStabilizer:
                 sole centre (N, N·m).
             zmp_measured: (N, 2) measured ZMP (m); NaN where there is none (no admittance).
             pelvis_tilt, pelvis_tilt_rate: (N, 2) pelvis (roll, pitch) (rad, rad/s).
+            attitude_gain: (N,) ``k_att`` of each robot (rad/rad); None: the config's
+                ``attitude_gain`` for all.
 
         Returns:
             The corrections, new arrays.
@@ -288,7 +291,8 @@ class BatchStabilizer:
         # 6. pelvis attitude feedback at the stance hip(s), by measured load share
         heavy = (total > 1.0)[:, None]
         share = np.where(heavy, fz / np.where(heavy, total[:, None], 1.0), 0.5)
-        fb = cfg.attitude_gain * tilt + cfg.attitude_damping * tilt_rate  # (roll, pitch)
+        k_att = cfg.attitude_gain if attitude_gain is None else attitude_gain[:, None]
+        fb = k_att * tilt + cfg.attitude_damping * tilt_rate  # (roll, pitch)
         return BatchStabilizerOutput(
             zmp_desired=zmp_d,
             cop_desired=cop,

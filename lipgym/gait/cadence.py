@@ -34,8 +34,10 @@ __all__ = [
     "StepTiming",
     "UnplannableCommand",
     "check_plannable",
+    "is_fast",
     "range_corners",
     "step_timing",
+    "swing_height",
 ]
 
 _TOL = 1e-9  # relative slack on a limit met exactly (m, rad)
@@ -151,3 +153,14 @@ def range_corners(
         for vy in dict.fromkeys(vy_range)
         for w in dict.fromkeys(yaw_rate_range)
     ]
+
+
+def is_fast(command: Command | None, config: GaitConfig) -> bool:
+    """Whether ``command`` walks the fast gait: ``|vx|`` above ``config.fast_speed`` (> 0)."""
+    return command is not None and 0.0 < config.fast_speed < abs(command.vx)
+
+
+def swing_height(command: Command | None, config: GaitConfig) -> float:
+    """The swing-foot apex height (m) of the steps planned for ``command``:
+    ``fast_swing_height`` on the fast gait (:func:`is_fast`), else ``swing_height``."""
+    return config.fast_swing_height if is_fast(command, config) else config.swing_height

@@ -82,6 +82,11 @@ class GaitConfig:
             (:mod:`lipgym.gait.cadence`); 0: the nominal timing for every command.
         min_step_duration: shortest step (s) the schedule plans.
         max_swing_speed: fastest mean horizontal swing-foot speed (m/s) a step may need.
+        fast_speed: forward speed (m/s) above which a command walks the **fast gait**
+            (:func:`~lipgym.gait.cadence.is_fast`): swings ``fast_swing_height`` high, and the
+            stabilizer's ``fast_attitude_gain`` (:class:`~lipgym.control.stabilizer.
+            StabilizerConfig`); 0: no fast gait.
+        fast_swing_height: swing-foot apex height (m) of the fast gait's steps.
         transfer: ``"cubic"`` or ``"quintic"`` ZMP transfer polynomial in double support.
         horizon_steps: footsteps planned ahead of the current one (the plan ends with a stop).
         g: gravity (m/s²).
@@ -111,6 +116,8 @@ class GaitConfig:
     cadence_speed: float = 0.0
     min_step_duration: float = 0.3
     max_swing_speed: float = 2.5
+    fast_speed: float = 0.0
+    fast_swing_height: float = 0.04
     transfer: str = "quintic"
     horizon_steps: int = 8
     g: float = 9.81
@@ -138,6 +145,8 @@ class GaitConfig:
         _check("correction_hold", self.correction_hold, 0.0, 5.0)
         _check("swing_zmp_gain", self.swing_zmp_gain, 0.0, 0.05)
         _check("cadence_speed", self.cadence_speed, 0.0, 5.0)
+        _check("fast_speed", self.fast_speed, 0.0, 5.0)
+        _check("fast_swing_height", self.fast_swing_height, 0.0, 0.5)
         if self.cadence_speed > 0.0:
             ds = self.double_support
             _check("min_step_duration", self.min_step_duration, ds, 5.0, lo_open=True)

@@ -31,7 +31,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from lipgym.gait.cadence import check_plannable, step_timing
+from lipgym.gait.cadence import check_plannable, step_timing, swing_height
 from lipgym.gait.config import Command, GaitConfig
 from lipgym.gait.footsteps import LEFT, Footstep, next_footstep, place, stance_path_pose
 from lipgym.gait.swing import SwingTrajectory, keep_out_via
@@ -139,7 +139,7 @@ class GaitPlanner:
         self._transfers.append(c.double_support)
         sw = None if before is None else self._same_swing(k, before)
         if sw is None:
-            sw = self._swing_from_rest(k, c.swing_height, c.touchdown_depth)
+            sw = self._swing_from_rest(k, swing_height(self.command, c), c.touchdown_depth)
         self._swings.append(sw)
 
     def _same_swing(self, j: int, before: tuple) -> SwingTrajectory | None:
@@ -153,7 +153,7 @@ class GaitPlanner:
         if not (
             t_lift[j] == self._t_lift[j]
             and t_land[j] == self._t_land[j]
-            and sw.height == c.swing_height
+            and sw.height == swing_height(self.command, c)
             and sw.depth == c.touchdown_depth
             and sw.t_lift == t_lift[j]  # a swing from rest, not one re-targeted mid-air
         ):
