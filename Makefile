@@ -5,7 +5,7 @@ VENV := .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
 
-.PHONY: evaluate results push-benchmark curves plots train figures test lint bench clean
+.PHONY: evaluate envelope results push-benchmark curves plots train figures test lint bench clean
 NPROC := $(shell nproc 2>/dev/null || echo 2)
 
 $(STAMP): pyproject.toml constraints.txt
@@ -23,6 +23,14 @@ evaluate: $(STAMP)
 		--json results/eval.json --csv results/eval.csv --plot results
 
 EVAL := MUJOCO_GL=egl $(PY) evaluate.py --episodes 20 --workers $(NPROC)
+# the envelope suites (past the prior's envelope: 0.7-1 m/s, sideways 0.3 m/s, turning 1 rad/s,
+# ±3 cm floors, pushes at 0.5 m/s, PD gains -60 %, friction 0.2, two ticks of latency) on
+# plan-only, the registered controller and the one registered before it (5-7 min each)
+envelope: $(STAMP)
+	$(EVAL) --plan-only --suite envelope --json docs/results/envelope_plan_only.json \
+		--plot docs/figures/results/envelope-cadence
+	$(EVAL) --plan-only --suite envelope --env-kwargs controller=sidestep \
+		--json docs/results/envelope_plan_only_sidestep.json
 # the suites of the stored reports: every suite, with the push sweeps at one instant of the gait
 REPORT_SUITES := flat,speed,push-fixed-phase,mismatch,rough
 ABLATIONS := checkpoints/ablations/scratch checkpoints/ablations/no-plan-reward

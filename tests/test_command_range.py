@@ -231,14 +231,15 @@ def test_fast_gait_above_its_speed_only():
     assert gp.plan.swings[3].height == GAIT.fast_swing_height
 
 
-def test_up_to_0_3_m_s_the_registered_walk_is_sidestep_bit_for_bit(robot):
-    """Below the fast gait and where the recovery's reach margin does not bind, the registered
-    preset steps the same episode as the preset registered before it."""
+@pytest.mark.parametrize("command", [(0.3, 0.05, 0.1), (0.6, 0.2, 0.5)])
+def test_what_sidestep_plans_the_registered_preset_walks_as_it_bit_for_bit(robot, command):
+    """Up to the fast gait's speed, a command the preset registered before it plans is walked
+    the same, episode for episode: the schedule changes only what it could not plan."""
     obs = {}
     for preset in (DEFAULT_PRESET, "sidestep"):
         env = gym.make("lipgym/G1Walk-v0", robot=robot, controller=preset)
         try:
-            env.reset(seed=3, options={"command": (0.3, 0.05, 0.1)})
+            env.reset(seed=3, options={"command": command})
             zero = np.zeros(env.action_space.shape, dtype=np.float32)
             obs[preset] = np.stack([env.step(zero)[0] for _ in range(60)])
         finally:

@@ -50,12 +50,14 @@ preset                 the controller
                        shorten as ``sqrt(0.8 / v)``, within ``gait.max_step_forward``
                        0.42 m (0.42 s, 0.42 m steps at 1 m/s), and a sideways or turning
                        command past a per-step limit gets shorter steps, down to 0.3 s
-                       (``gait.min_step_duration``); the recovery's reach at least the
-                       commanded step plus 0.1 m (``recovery.reach_margin``); above
-                       0.6 m/s a fast gait (``gait.fast_speed``): 5 cm swings
-                       (``gait.fast_swing_height``, 4 cm below) and pelvis attitude
-                       gain 6 (``stabilizer.fast_attitude_gain``, 3 below): walks 0.7
-                       m/s; up to 0.3 m/s the same walk as ``sidestep``, bit for bit.
+                       (``gait.min_step_duration``); above 0.6 m/s a fast gait
+                       (``gait.fast_speed``): 5 cm swings (``gait.fast_swing_height``,
+                       4 cm below), pelvis attitude gain 6
+                       (``stabilizer.fast_attitude_gain``, 3 below) and the recovery's
+                       reach at least the commanded step plus 0.1 m
+                       (``recovery.fast_reach_margin``): walks 0.7 m/s. Every command
+                       ``sidestep`` plans at up to 0.6 m/s, it walks as ``sidestep``
+                       does, bit for bit.
                        Plans every command of :data:`lipgym.envs.command.COMMAND_LIMITS`.
                        Registered (:data:`DEFAULT_PRESET`)
 =====================  ==================================================================
@@ -148,7 +150,7 @@ CONTROLLER_PRESETS["cadence"] = dataclasses.replace(
         fast_swing_height=0.05,
     ),
     stabilizer=dataclasses.replace(_SIDESTEP.stabilizer, fast_attitude_gain=6.0),
-    recovery=dataclasses.replace(_SIDESTEP.recovery, reach_margin=0.1),
+    recovery=dataclasses.replace(_SIDESTEP.recovery, fast_reach_margin=0.1),
 )
 
 

@@ -69,7 +69,7 @@ from numpy.typing import NDArray
 from lipgym.control.recovery_config import RecoveryConfig
 from lipgym.control.step_basis import min_norm_box, transfer_value
 from lipgym.gait import GaitConfig, GaitPlanner
-from lipgym.gait.cadence import step_timing
+from lipgym.gait.cadence import is_fast, step_timing
 from lipgym.gait.footsteps import place
 
 __all__ = ["RecoveryConfig", "RecoveryDecision", "RecoveryStepper"]
@@ -213,10 +213,13 @@ class RecoveryStepper:
         out_f = 1.0 if pl[f].side == 0 else -1.0
         rel_f = r.T @ (pl[f].xy - ref_step.xy)
         ahead, behind = cfg.reach_forward, cfg.reach_backward
-        if cfg.reach_margin > 0.0:  # room beyond the commanded step (m)
+        margin = cfg.reach_margin
+        if cfg.fast_reach_margin is not None and is_fast(planner.command, gait):
+            margin = cfg.fast_reach_margin
+        if margin > 0.0:  # room beyond the commanded step (m)
             advance = planner.command.vx * step_timing(planner.command, gait).duration
-            ahead = max(ahead, advance + cfg.reach_margin)
-            behind = max(behind, -advance + cfg.reach_margin)
+            ahead = max(ahead, advance + margin)
+            behind = max(behind, -advance + margin)
         box = np.array([[-behind, cfg.min_width], [ahead, cfg.max_width]])
         lo_f = np.array([box[0, 0], box[0, 1] if out_f > 0 else -box[1, 1]]) - rel_f
         hi_f = np.array([box[1, 0], box[1, 1] if out_f > 0 else -box[0, 1]]) - rel_f

@@ -24,6 +24,9 @@ class RecoveryConfig:
         reach_forward, reach_backward: farthest landing ahead of / behind the foot stepped past.
         reach_margin: the reach ahead (behind) is at least the commanded step's advance plus
             this (m), so a fast walk keeps room to step further (0: the fixed reach).
+        fast_reach_margin: ``reach_margin`` (m) while the command walks the fast gait
+            (:func:`lipgym.gait.cadence.is_fast`: faster than ``gait.fast_speed``); None:
+            ``reach_margin`` for every command.
         min_width, max_width: lateral distance of a landing from the foot stepped past, on its
             own side (``min_width`` keeps the feet from crossing).
         cross_over: also allow landings closer in than ``min_width`` — down to
@@ -61,6 +64,7 @@ class RecoveryConfig:
     reach_forward: float = 0.25
     reach_backward: float = 0.25
     reach_margin: float = 0.0
+    fast_reach_margin: float | None = None
     min_width: float = 0.12
     max_width: float = 0.40
     cross_over: bool = False
@@ -90,6 +94,11 @@ class RecoveryConfig:
         check_fields(
             self, (*nonneg, "residual_tolerance", "double_support_trigger"), False, "recovery."
         )
+        fast = self.fast_reach_margin
+        if fast is not None and not (
+            isinstance(fast, (int, float)) and math.isfinite(fast) and fast >= 0
+        ):
+            raise ConfigError(f"recovery.fast_reach_margin must be None or >= 0, got {fast}")
         positive = ("max_width", "swing_speed", "min_single_support", "timing_resolution")
         check_fields(self, (*positive, "residual_weight", "next_step_weight"), True, "recovery.")
         if self.min_width > self.max_width:
