@@ -21,11 +21,9 @@ import dataclasses
 import json
 import math
 import sys
-from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-from numpy.typing import NDArray
 
 from lipgym.control import DEFAULT_PRESET, AnalyticalController, ControllerConfig, controller_preset
 from lipgym.control.controller import pelvis_tilt
@@ -38,6 +36,7 @@ from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
 from lipgym.walk_plot import plot_velocity, plot_walk
 from lipgym.walk_scenario import (
     JOYSTICK_RANGES,
+    WalkResult,
     WalkScenario,
     joystick_commands,
     push_phase_time,
@@ -54,52 +53,6 @@ __all__ = [
     "push_phase_time",
     "simulate_walk",
 ]
-
-
-@dataclass
-class WalkResult:
-    """Metrics of a run (SI units) and, if recorded, its time series.
-
-    Attributes:
-        distance_m: path length of the measured CoM, sway averaged out over one stride.
-        mean_speed_mps: ``distance_m`` over the walking time (before the stop).
-        fell, fall_time_s: a fall (pelvis < 0.45 m, tilt > 0.7 rad or a non-foot body on the
-            floor) and its time (s of walking), or None.
-        duration_s: simulated time from the start of walking to the end or the fall (s).
-        com_rms_m: RMS of the horizontal distance of the measured CoM from the plan.
-        zmp_rms_m: RMS of the measured ZMP (contact CoP) from the plan's ZMP reference.
-        zmp_outside_fraction: share of ticks with the measured ZMP more than 1 mm outside the
-            support polygon of the loaded feet.
-        max_torque_ratio: the largest |leg joint torque| / its limit over the run.
-        steps: footsteps landed.
-        controller_us_per_tick, controller_us_per_20ms: median controller wall time.
-        realtime_factor: simulated time / wall time of the whole loop.
-        push_delivered_Ns: impulse actually applied at the pelvis (N·s).
-        step_adjustments: how many touchdowns moved the next footstep.
-    """
-
-    distance_m: float
-    mean_speed_mps: float
-    fell: bool
-    fall_time_s: float | None
-    duration_s: float
-    com_rms_m: float
-    zmp_rms_m: float
-    zmp_outside_fraction: float
-    max_torque_ratio: float
-    steps: int
-    controller_us_per_tick: float
-    controller_us_per_20ms: float
-    realtime_factor: float
-    push_delivered_Ns: float
-    step_adjustments: int
-    series: dict[str, NDArray[np.float64]] = field(default_factory=dict, repr=False)
-
-    def metrics(self) -> dict[str, float | bool | int | None]:
-        """The metrics as a JSON-ready dict (no time series)."""
-        out = dataclasses.asdict(self)
-        out.pop("series")
-        return out
 
 
 def is_fallen(data: mujoco.MjData, robot: LoadedRobot, non_foot_contact: bool) -> bool:

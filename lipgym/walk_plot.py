@@ -14,7 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 if TYPE_CHECKING:
-    from lipgym.walk import WalkResult
+    from lipgym.walk_scenario import WalkResult
 
 __all__ = ["plot_velocity", "plot_walk", "stride_velocity"]
 

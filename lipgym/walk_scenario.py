@@ -1,20 +1,23 @@
 """One walking run of the plan-only controller, as data: the command (or a schedule of them),
 the duration, the start's perturbation and the push (:class:`WalkScenario`), and the helpers
-that build one (:func:`push_phase_time`, :func:`joystick_commands`). Run it with
-:func:`lipgym.walk.simulate_walk`."""
+that build one (:func:`push_phase_time`, :func:`joystick_commands`), and what a run measured
+(:class:`WalkResult`). Run it with :func:`lipgym.walk.simulate_walk`."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
+from numpy.typing import NDArray
 
 from lipgym.control import ControllerConfig
 
 __all__ = [
     "JOYSTICK_RANGES",
     "PUSH_DIRS",
+    "WalkResult",
     "WalkScenario",
     "joystick_commands",
     "push_phase_time",
@@ -121,3 +124,49 @@ class WalkScenario:
                 raise ValueError(f"{name} must be finite and >= 0, got {v}")
         if not (math.isfinite(self.push_impulse) and self.push_impulse >= 0):
             raise ValueError(f"push_impulse must be finite and >= 0 N·s, got {self.push_impulse}")
+
+
+@dataclass
+class WalkResult:
+    """Metrics of a run (SI units) and, if recorded, its time series.
+
+    Attributes:
+        distance_m: path length of the measured CoM, sway averaged out over one stride.
+        mean_speed_mps: ``distance_m`` over the walking time (before the stop).
+        fell, fall_time_s: a fall (pelvis < 0.45 m, tilt > 0.7 rad or a non-foot body on the
+            floor) and its time (s of walking), or None.
+        duration_s: simulated time from the start of walking to the end or the fall (s).
+        com_rms_m: RMS of the horizontal distance of the measured CoM from the plan.
+        zmp_rms_m: RMS of the measured ZMP (contact CoP) from the plan's ZMP reference.
+        zmp_outside_fraction: share of ticks with the measured ZMP more than 1 mm outside the
+            support polygon of the loaded feet.
+        max_torque_ratio: the largest |leg joint torque| / its limit over the run.
+        steps: footsteps landed.
+        controller_us_per_tick, controller_us_per_20ms: median controller wall time.
+        realtime_factor: simulated time / wall time of the whole loop.
+        push_delivered_Ns: impulse actually applied at the pelvis (N·s).
+        step_adjustments: how many touchdowns moved the next footstep.
+    """
+
+    distance_m: float
+    mean_speed_mps: float
+    fell: bool
+    fall_time_s: float | None
+    duration_s: float
+    com_rms_m: float
+    zmp_rms_m: float
+    zmp_outside_fraction: float
+    max_torque_ratio: float
+    steps: int
+    controller_us_per_tick: float
+    controller_us_per_20ms: float
+    realtime_factor: float
+    push_delivered_Ns: float
+    step_adjustments: int
+    series: dict[str, NDArray[np.float64]] = field(default_factory=dict, repr=False)
+
+    def metrics(self) -> dict[str, float | bool | int | None]:
+        """The metrics as a JSON-ready dict (no time series)."""
+        out = dataclasses.asdict(self)
+        out.pop("series")
+        return out

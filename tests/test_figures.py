@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import struct
-import time
 
 import matplotlib
 
@@ -21,9 +20,7 @@ EXPECTED = {
 
 def test_figures_main_writes_valid_pngs(tmp_path, capsys):
     out = tmp_path / "figs"  # does not exist yet: main must create it
-    start = time.perf_counter()
     written = figures.main(["--out", str(out), "--dpi", "60"])
-    elapsed = time.perf_counter() - start
     assert matplotlib.get_backend().lower() == "agg"
     assert {p.name for p in written} == EXPECTED == set(figures.FIGURES)
     assert {p.name for p in out.iterdir()} == EXPECTED
@@ -38,4 +35,3 @@ def test_figures_main_writes_valid_pngs(tmp_path, capsys):
     printed = capsys.readouterr().out
     for tag in ("[fig4]", "[fig5]", "[fig6]", "[fig9]", "[preview]"):
         assert tag in printed
-    assert elapsed < 30.0

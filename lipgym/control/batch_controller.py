@@ -26,12 +26,12 @@ import math
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.control.controller_config import ControllerConfig
 from lipgym.control.feedforward import BatchStaticFeedforward
 from lipgym.control.ik_batch import BatchWholeBodyIK
 from lipgym.control.ik_config import BatchIKResult
@@ -43,9 +43,6 @@ from lipgym.errors import ConfigError
 from lipgym.gait import Command, GaitPlanner, GaitReference
 from lipgym.gait.cadence import is_fast
 from lipgym.robots import LoadedRobot
-
-if TYPE_CHECKING:
-    from lipgym.control.controller import ControllerConfig
 
 __all__ = [
     "BatchAnalyticalController",
@@ -136,8 +133,6 @@ class BatchAnalyticalController:
     """
 
     def __init__(self, robot: LoadedRobot, config: ControllerConfig | None, n: int) -> None:
-        from lipgym.control.controller import ControllerConfig
-
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ValueError(f"n must be an int >= 1, got {n!r}")
         self.n = n = int(n)

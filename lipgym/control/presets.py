@@ -68,9 +68,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from lipgym.control.controller import ControllerConfig
+from lipgym.control.controller_config import ControllerConfig
 from lipgym.control.recovery import RecoveryConfig
-from lipgym.control.stabilizer import StabilizerConfig
+from lipgym.control.stabilizer_config import StabilizerConfig
 from lipgym.control.step_adjust import StepAdjustConfig
 from lipgym.errors import ConfigError
 from lipgym.gait import GaitConfig

@@ -10,15 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
+from lipgym.control.stabilizer_config import StabilizerConfig
 from lipgym.control.support import sole_clip, sole_frames, support_clip
-
-if TYPE_CHECKING:
-    from lipgym.control.stabilizer import StabilizerConfig
 
 __all__ = ["BatchStabilizer", "BatchStabilizerOutput", "BatchStabilizerState"]
 
