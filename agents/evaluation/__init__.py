@@ -56,7 +56,7 @@ _EXPORTS = {
     "interface_of": "priors",
     "load_agent_spec": "loading",
     "load_checkpoints": "loading",
-    "make_env": "episode",
+    "make_env": "env_factory",
     "mismatches": "runner",
     "print_report": "report",
     "run_episode": "episode",

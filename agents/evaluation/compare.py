@@ -32,8 +32,8 @@ from typing import Any
 
 import numpy as np
 
+from agents.evaluation.formatting import format_result, format_value
 from agents.evaluation.metrics import j50_bounds
-from agents.evaluation.report import format_result, format_value
 from agents.evaluation.scenarios import ENVELOPE_MISMATCH, ENVELOPE_MISMATCH_POOL, MISMATCH_POOL
 from agents.evaluation.stats import (
     BOOTSTRAP_REPLICATES,

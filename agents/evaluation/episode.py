@@ -19,6 +19,8 @@ from typing import TYPE_CHECKING, Any
 import gymnasium as gym
 import numpy as np
 
+from agents.evaluation.env_factory import make_env
+from agents.evaluation.loading import agent_policy
 from agents.evaluation.scenarios import G
 from lipgym.envs import G1WalkVectorEnv, make_config
 from lipgym.metrics import path_length
@@ -31,14 +33,6 @@ __all__ = ["EpisodeSums", "StepHook", "make_env", "run_episode", "run_episodes"]
 #: called after every env step with ``(env, action, info)``: the env (its ``unwrapped`` holds
 #: the controller and the MuJoCo data), the clipped action applied, the step's info
 StepHook = Callable[[gym.Env, np.ndarray, dict[str, Any]], None]
-
-
-def make_env(env_id: str, overrides: dict[str, Any], robot=None, render_mode=None) -> gym.Env:
-    """``gym.make(env_id, **overrides)`` without the env checker, on a loaded ``robot``."""
-    kwargs = {} if robot is None else {"robot": robot}
-    return gym.make(
-        env_id, render_mode=render_mode, disable_env_checker=True, **kwargs, **overrides
-    )
 
 
 class EpisodeSums:
@@ -140,8 +134,6 @@ def run_episode(
     """Run one episode of ``spec`` in a fresh env seeded ``seed``; its sums (see
     :func:`agents.evaluation.metrics.aggregate`). With ``frames`` (a list) the env renders in
     ``rgb_array`` mode every ``frame_every`` steps into it; ``on_step`` sees every step."""
-    from agents.evaluation.loading import agent_policy
-
     env = make_env(env_id, overrides, robot, "rgb_array" if frames is not None else None)
     try:
         predict, normalize = agent_policy(spec, env)
@@ -173,7 +165,6 @@ def run_episodes(
     :class:`~lipgym.envs.G1WalkVectorEnv` (in this process) per episode. The episodes' overrides
     may differ only in the perturbation and ``max_episode_steps`` (a push draw each); the
     records are those of :func:`run_episode`, in order."""
-    from agents.evaluation.loading import agent_policy
     from agents.training.vector_adapter import unbatch_info
 
     if len(overrides) != len(seeds) or not seeds:

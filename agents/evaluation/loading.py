@@ -13,7 +13,7 @@ from typing import Any
 import gymnasium as gym
 
 from agents.evaluation.configs import config_as_json
-from agents.evaluation.episode import make_env
+from agents.evaluation.env_factory import make_env
 from agents.evaluation.priors import interface_of, with_shared
 from agents.evaluation.scenarios import EVAL_ENV
 from agents.evaluation.specs import AgentSpec

@@ -36,7 +36,8 @@ import gymnasium as gym
 from lipgym.control import CONTROLLER_PRESETS, DEFAULT_PRESET
 from lipgym.envs.config import PerturbationConfig, RewardWeights, WalkEnvConfig, make_config
 from lipgym.envs.observation import ObservationLayout
-from lipgym.envs.vector_env import G1WalkVectorEnv, make_vector_env
+from lipgym.envs.vector_env import G1WalkVectorEnv
+from lipgym.envs.vector_factory import make_vector_env
 from lipgym.envs.vector_workers import G1WalkWorkersVectorEnv
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.errors import ConfigError
@@ -106,6 +107,6 @@ def register_envs() -> None:
         gym.register(
             id=env_id,
             entry_point="lipgym.envs.walk_env:G1WalkEnv",
-            vector_entry_point="lipgym.envs.vector_env:make_vector_env",
+            vector_entry_point="lipgym.envs.vector_factory:make_vector_env",
             kwargs=kwargs,
         )

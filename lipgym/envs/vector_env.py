@@ -48,31 +48,12 @@ from lipgym.envs.vector_args import (
     physics_threads,
     robot_configs,
     robot_seeds,
-    usable_cpus,
 )
 from lipgym.envs.vector_infos import put_rows, select_rows
 from lipgym.envs.walk_env import G1WalkEnv
 from lipgym.robots import G1, LoadedRobot, load_model
 
-__all__ = ["ContactRow", "G1WalkVectorEnv", "make_vector_env"]
-
-
-def make_vector_env(num_envs: int, num_workers: int | None = None, **kwargs: Any) -> VectorEnv:
-    """The registered ids' ``vector_entry_point``: N robots over ``num_workers`` processes
-    (default: the usable CPUs; :class:`~lipgym.envs.vector_workers.G1WalkWorkersVectorEnv`),
-    or in this process (:class:`G1WalkVectorEnv`) with one worker or one robot. ``kwargs``: the
-    vector env's arguments (``first_tick_ahead`` only matters for worker processes)."""
-    if num_workers is None:
-        num_workers = usable_cpus()
-    if not (isinstance(num_workers, int) and num_workers >= 1):
-        raise ValueError(f"num_workers must be an int >= 1, got {num_workers!r}")
-    if min(num_workers, num_envs) <= 1:
-        kwargs.pop("first_tick_ahead", None)  # nothing to overlap in one process
-        return G1WalkVectorEnv(num_envs, **kwargs)
-    from lipgym.envs.vector_workers import G1WalkWorkersVectorEnv
-
-    kwargs.pop("num_threads", None)  # each worker steps its physics in its own thread
-    return G1WalkWorkersVectorEnv(num_envs, num_workers=num_workers, **kwargs)
+__all__ = ["ContactRow", "G1WalkVectorEnv"]
 
 
 @dataclasses.dataclass(frozen=True)

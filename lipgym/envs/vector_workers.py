@@ -38,6 +38,7 @@ from lipgym.envs.vector_args import (
     robot_seeds,
     usable_cpus,
 )
+from lipgym.envs.vector_env import G1WalkVectorEnv
 from lipgym.envs.vector_infos import merge_infos
 
 __all__ = ["G1WalkWorkersVectorEnv"]
@@ -58,8 +59,6 @@ def _recv(conn: mp.connection.Connection, spin_s: float) -> Any:
 
 
 def _worker(conn, n: int, kwargs: dict, cpu: int | None, spin_s: float, ahead: bool) -> None:
-    from lipgym.envs.vector_env import G1WalkVectorEnv
-
     if cpu is not None:
         os.sched_setaffinity(0, {cpu})
     try:
