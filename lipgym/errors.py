@@ -26,12 +26,20 @@ class CheckpointError(ValueError):
 
 
 def check_fields(
-    obj: object, names: Iterable[str], positive: bool = False, prefix: str = ""
+    obj: object,
+    names: Iterable[str],
+    positive: bool = False,
+    prefix: str = "",
+    optional: bool = False,
 ) -> None:
     """:class:`ConfigError` unless every field ``names`` of ``obj`` is finite and ``>= 0``
-    (``> 0`` with ``positive``); the message names ``prefix + name`` and the value."""
+    (``> 0`` with ``positive``; ``None`` too with ``optional``); the message names ``prefix +
+    name`` and the value."""
     for name in names:
         v = getattr(obj, name)
+        if optional and v is None:
+            continue
         if not (math.isfinite(v) and (v > 0 if positive else v >= 0)):
             bound = "> 0" if positive else ">= 0"
-            raise ConfigError(f"{prefix}{name} must be finite and {bound}, got {v}")
+            what = "None or finite" if optional else "finite"
+            raise ConfigError(f"{prefix}{name} must be {what} and {bound}, got {v}")

@@ -29,7 +29,7 @@ from lipgym.control import DEFAULT_PRESET, AnalyticalController, ControllerConfi
 from lipgym.control.controller import pelvis_tilt
 from lipgym.control.stabilizer import clip_to_support
 from lipgym.gait import Command, check_plannable
-from lipgym.gait.cadence import range_corners
+from lipgym.gait.cadence import check_range_plannable
 from lipgym.metrics import path_length
 from lipgym.render import TrackingRenderer
 from lipgym.robots import G1, LoadedRobot, load_model, reset_to_crouch
@@ -313,8 +313,7 @@ def main(argv: list[str] | None = None) -> dict:
             check_plannable(command, config.gait, "--speed, --lateral, --yaw-rate")
         else:
             r = args.joystick_ranges
-            for command in range_corners(r[0:2], r[2:4], r[4:6]):
-                check_plannable(command, config.gait, "--joystick-ranges: the corner command")
+            check_range_plannable(r[0:2], r[2:4], r[4:6], config.gait, "--joystick-ranges")
             commands = joystick_commands(
                 args.duration, args.joystick, vx=r[0:2], vy=r[2:4], yaw_rate=r[4:6]
             )

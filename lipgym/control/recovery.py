@@ -69,7 +69,7 @@ from numpy.typing import NDArray
 from lipgym.control.recovery_config import RecoveryConfig
 from lipgym.control.step_basis import min_norm_box, transfer_value
 from lipgym.gait import GaitConfig, GaitPlanner
-from lipgym.gait.cadence import is_fast, step_timing
+from lipgym.gait.cadence import is_fast
 from lipgym.gait.footsteps import place
 
 __all__ = ["RecoveryConfig", "RecoveryDecision", "RecoveryStepper"]
@@ -217,7 +217,7 @@ class RecoveryStepper:
         if cfg.fast_reach_margin is not None and is_fast(planner.command, gait):
             margin = cfg.fast_reach_margin
         if margin > 0.0:  # room beyond the commanded step (m)
-            advance = planner.command.vx * step_timing(planner.command, gait).duration
+            advance = planner.command.vx * planner.timing.duration
             ahead = max(ahead, advance + margin)
             behind = max(behind, -advance + margin)
         box = np.array([[-behind, cfg.min_width], [ahead, cfg.max_width]])
@@ -327,8 +327,7 @@ class RecoveryStepper:
                 p_stop, t_stop = pl[f + 1].xy, plan.t_land[f + 1]
             else:
                 p_stop = place(pl[f].path, 1 - pl[f].side, gait).xy
-                single = step_timing(planner.command, gait).single_support
-                t_stop = plan.t_land[f] + plan.transfers[f] + single
+                t_stop = plan.t_land[f] + plan.transfers[f] + planner.timing.single_support
             s_stop = transfer_value(t - t_stop, gait.stop_duration, om, gait.transfer) * g2
             mid = 0.5 * (pl[f].xy + p_stop)
             err_s = xi[None, :] - z_fixed - term_f[None, :] * s_f[:, None]

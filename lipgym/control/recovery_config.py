@@ -94,11 +94,7 @@ class RecoveryConfig:
         check_fields(
             self, (*nonneg, "residual_tolerance", "double_support_trigger"), False, "recovery."
         )
-        fast = self.fast_reach_margin
-        if fast is not None and not (
-            isinstance(fast, (int, float)) and math.isfinite(fast) and fast >= 0
-        ):
-            raise ConfigError(f"recovery.fast_reach_margin must be None or >= 0, got {fast}")
+        check_fields(self, ("fast_reach_margin",), prefix="recovery.", optional=True)
         positive = ("max_width", "swing_speed", "min_single_support", "timing_resolution")
         check_fields(self, (*positive, "residual_weight", "next_step_weight"), True, "recovery.")
         if self.min_width > self.max_width:

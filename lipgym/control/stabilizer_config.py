@@ -6,7 +6,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from lipgym.errors import ConfigError
+from lipgym.errors import ConfigError, check_fields
 
 __all__ = ["StabilizerConfig"]
 
@@ -71,11 +71,7 @@ class StabilizerConfig:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ConfigError(f"{name} must be finite and >= 0, got {v}")
-        fast = self.fast_attitude_gain
-        if fast is not None and not (
-            isinstance(fast, (int, float)) and math.isfinite(fast) and fast >= 0
-        ):
-            raise ConfigError(f"fast_attitude_gain must be None or finite and >= 0, got {fast}")
+        check_fields(self, ("fast_attitude_gain",), optional=True)
         for name in (
             "foot_damping",
             "foot_damping_leak",

@@ -27,14 +27,12 @@ from typing import Any
 import numpy as np
 
 from lipgym.errors import ConfigError
-from lipgym.gait import Command, GaitConfig, check_plannable
-from lipgym.gait.cadence import range_corners
+from lipgym.gait import Command
 
 __all__ = [
     "COMMAND_LIMITS",
     "COMMAND_UNITS",
     "PRIOR_ENVELOPE",
-    "check_range_plannable",
     "command_from_option",
 ]
 
@@ -94,21 +92,3 @@ def command_from_option(value: Any, name: str = 'options["command"]') -> Command
                 f"[{lo:g}, {hi:g}] {unit}"
             )
     return Command(*arr.tolist())
-
-
-def check_range_plannable(
-    vx_range: tuple[float, float],
-    vy_range: tuple[float, float],
-    yaw_rate_range: tuple[float, float],
-    gait: GaitConfig,
-) -> None:
-    """Raise :class:`~lipgym.gait.cadence.UnplannableCommand` (a ``ConfigError``) naming the
-    sampling ranges, the corner command and the gait limit where ``gait`` cannot plan a command
-    of the box ``vx_range × vy_range × yaw_rate_range`` (m/s, m/s, rad/s)."""
-    for command in range_corners(vx_range, vy_range, yaw_rate_range):
-        check_plannable(
-            command,
-            gait,
-            f"vx_range {vx_range}, vy_range {vy_range}, yaw_rate_range {yaw_rate_range}: "
-            "their corner command",
-        )

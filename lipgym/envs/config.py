@@ -14,8 +14,9 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from lipgym.control import DEFAULT_PRESET, ControllerConfig, controller_preset
-from lipgym.envs.command import COMMAND_LIMITS, check_range_plannable
+from lipgym.envs.command import COMMAND_LIMITS
 from lipgym.errors import ConfigError
+from lipgym.gait.cadence import check_range_plannable
 
 __all__ = [
     "ACTIONS",
@@ -240,7 +241,12 @@ class WalkEnvConfig:
             _range(f"{key}_range", getattr(self, f"{key}_range"), lo, hi)
         # ... and what its controller can plan (the box's corners are the hardest commands)
         check_range_plannable(
-            self.vx_range, self.vy_range, self.yaw_rate_range, self.controller.gait
+            self.vx_range,
+            self.vy_range,
+            self.yaw_rate_range,
+            self.controller.gait,
+            f"vx_range {self.vx_range}, vy_range {self.vy_range}, "
+            f"yaw_rate_range {self.yaw_rate_range}",
         )
         _in("control_dt", self.control_dt, 0.002, 0.1)
         ratio = self.control_dt / self.controller.control_dt

@@ -34,6 +34,7 @@ __all__ = [
     "StepTiming",
     "UnplannableCommand",
     "check_plannable",
+    "check_range_plannable",
     "is_fast",
     "range_corners",
     "step_timing",
@@ -61,20 +62,27 @@ class StepTiming:
 
 
 def _bounds(command: Command, config: GaitConfig) -> list[tuple[float, str]]:
-    """Each per-step limit as the longest step duration (s) it allows, with its description."""
+    """Each per-step limit that binds ``command`` as the longest step duration (s) it allows,
+    with the limit's field name (:func:`_describe` words it)."""
     out: list[tuple[float, str]] = []
     vx, vy, w = command.vx, command.vy, command.yaw_rate
     if vx > 0.0:
-        out.append((config.max_step_forward / vx, f"max_step_forward {config.max_step_forward} m"))
+        out.append((config.max_step_forward / vx, "max_step_forward"))
     elif vx < 0.0:
-        lim = config.max_step_backward
-        out.append((lim / -vx, f"max_step_backward {lim} m"))
+        out.append((config.max_step_backward / -vx, "max_step_backward"))
     if vy != 0.0:
-        lim = config.max_step_lateral
-        out.append((lim / (2.0 * abs(vy)), f"max_step_lateral {lim} m (per stride: 2 |vy| T)"))
+        out.append((config.max_step_lateral / (2.0 * abs(vy)), "max_step_lateral"))
     if w != 0.0:
-        out.append((config.max_step_yaw / abs(w), f"max_step_yaw {config.max_step_yaw} rad"))
+        out.append((config.max_step_yaw / abs(w), "max_step_yaw"))
     return out
+
+
+def _describe(name: str, config: GaitConfig) -> str:
+    """The per-step limit ``name`` of ``config`` with its value and unit, for a message."""
+    value = getattr(config, name)
+    if name == "max_step_lateral":
+        return f"{name} {value} m (per stride: 2 |vy| T)"
+    return f"{name} {value} {'rad' if name == 'max_step_yaw' else 'm'}"
 
 
 def _swing_speed(command: Command, config: GaitConfig, duration: float) -> float:
@@ -105,7 +113,7 @@ def _schedule(command: Command, config: GaitConfig) -> tuple[float, str | None]:
         short = [d for b, d in bounds if b < nominal * (1.0 - _TOL)]
         where = f"at the fixed step duration {nominal:g} s"
     if short:
-        return duration, f"{short[0]} {where}"
+        return duration, f"{_describe(short[0], config)} {where}"
     swing = _swing_speed(command, config, max(duration, config.min_step_duration))
     if swing > config.max_swing_speed * (1.0 + _TOL):
         return duration, f"max_swing_speed {config.max_swing_speed:g} m/s ({swing:.2f} m/s)"
@@ -153,6 +161,20 @@ def range_corners(
         for vy in dict.fromkeys(vy_range)
         for w in dict.fromkeys(yaw_rate_range)
     ]
+
+
+def check_range_plannable(
+    vx_range: tuple[float, float],
+    vy_range: tuple[float, float],
+    yaw_rate_range: tuple[float, float],
+    config: GaitConfig,
+    name: str = "the sampling ranges",
+) -> None:
+    """Raise :class:`UnplannableCommand` naming ``name``, the corner command and the limit where
+    ``config`` cannot plan a command of the box ``vx_range × vy_range × yaw_rate_range`` (m/s,
+    m/s, rad/s): its corners (:func:`range_corners`) are the hardest of its commands."""
+    for command in range_corners(vx_range, vy_range, yaw_rate_range):
+        check_plannable(command, config, f"{name}: the corner command")
 
 
 def is_fast(command: Command | None, config: GaitConfig) -> bool:

@@ -95,6 +95,8 @@ class GaitPlanner:
         self.config = config
         self.command = command or Command()
         check_plannable(self.command, config)
+        #: the step timing of ``command`` (:func:`step_timing`), kept with it
+        self.timing = step_timing(self.command, config)
         self.stopping = False
         if first_swing is None:
             first_swing = LEFT if self.command.vy >= 0 else 1 - LEFT
@@ -131,7 +133,7 @@ class GaitPlanner:
         where it would be the same)."""
         k = len(self._placements)
         t_lift = self._lift_time(k)
-        t_land = t_lift + step_timing(self.command, self.config).single_support
+        t_land = t_lift + self.timing.single_support
         c = self.config
         self._placements.append(step)
         self._t_lift.append(t_lift)
@@ -362,6 +364,7 @@ class GaitPlanner:
         (:class:`~lipgym.gait.cadence.UnplannableCommand` for one it cannot plan, the plan kept)."""
         check_plannable(command, self.config)
         self.command = command
+        self.timing = step_timing(command, self.config)
         self.stopping = False
         self._extend(t)
         return self.replan(t)
